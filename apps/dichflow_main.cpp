@@ -1,0 +1,245 @@
+// dichflow — run, check and inspect dataflow graphs.
+//
+// Exit codes (also in `dichflow --help` and docs/cli.md):
+//   0   success (the graph ran to the end of its streams, or was stopped by one of its stages)
+//   1   the graph failed while running (a stage threw; the first root cause is printed)
+//   2   usage error, or the graph file is invalid (every problem printed as file:line:column)
+//   3   plugin problem (a plugin failed to load; an unknown stage type for `inspect`)
+//   130 stopped by SIGINT/SIGTERM after a clean shutdown
+#include <CLI/CLI.hpp>
+
+#include <csignal>
+#include <cstdio>
+#include <iostream>
+#include <pthread.h>
+#include <thread>
+#include <unistd.h>
+
+#include "dichflow/engine.hpp"
+#include "dichflow/log.hpp"
+#include "dichflow/version.hpp"
+
+namespace {
+
+constexpr int kExitOk = 0, kExitRunFailed = 1, kExitInvalid = 2, kExitPlugin = 3, kExitSignal = 130;
+
+struct Common {
+  std::vector<std::string> plugin_dirs;
+  std::string log_level = "info";
+};
+
+void setup_engine(dichflow::Engine& engine, const Common& c) {
+  for (auto& d : c.plugin_dirs) engine.add_plugin_dir(d, "--plugin-path");
+}
+
+void print_plugin_warnings(const dichflow::Engine& engine) {
+  for (auto& f : engine.plugin_failures()) std::cerr << "warning: plugin " << f.file << ": " << f.message << "\n";
+}
+
+int load(dichflow::Engine& engine, const std::string& file, const std::vector<std::string>& sets, dichflow::Graph& out) {
+  std::vector<dichflow::Override> overrides;
+  try {
+    overrides = dichflow::parse_overrides(sets);
+  } catch (const std::invalid_argument& e) {
+    std::cerr << "error: " << e.what() << "\n";
+    return kExitInvalid;
+  }
+  try {
+    out = engine.load_file(file, overrides);
+  } catch (const dichflow::GraphError& e) {
+    std::cerr << e.diagnostics().str();
+    std::cerr << e.diagnostics().error_count() << " error(s) in " << file << "\n";
+    return kExitInvalid;
+  }
+  print_plugin_warnings(engine);
+  return kExitOk;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  // Signals are taken by a dedicated thread (sigwait), so that Ctrl-C handling may lock, log and call
+  // into the graph. Block them before any other thread (TBB, sources) exists; all threads inherit the mask.
+  sigset_t signals;
+  sigemptyset(&signals);
+  sigaddset(&signals, SIGINT);
+  sigaddset(&signals, SIGTERM);
+  sigaddset(&signals, SIGUSR1);  // used internally to wake the signal thread when the run ends
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+
+  CLI::App app{"dichflow " DICHFLOW_VERSION_STRING " — dataflow graphs for robot vision.\n\n"
+               "Exit codes: 0 ok; 1 the graph failed while running; 2 usage error or invalid graph;\n"
+               "3 plugin problem; 130 stopped by SIGINT/SIGTERM (after a clean shutdown).\n"
+               "Plugins are searched in: --plugin-path, DICHFLOW_PLUGIN_PATH, the graph's plugin_path:, the install directory."};
+  app.set_version_flag("--version", DICHFLOW_VERSION_STRING);
+  app.require_subcommand(1);
+  Common common;
+  app.add_option("--plugin-path", common.plugin_dirs, "Extra plugin directory, searched first (repeatable)")->type_name("DIR");
+  app.add_option("--log-level", common.log_level, "trace, debug, info, warn, error or off")->capture_default_str();
+  app.fallthrough();
+
+  std::string graph_file, stage_type;
+  std::vector<std::string> sets;
+  bool stats = false, json = false;
+  double drain_timeout = 5.0;
+
+  auto* run = app.add_subcommand("run", "Run a graph until its sources end, a stage stops it, or Ctrl-C");
+  run->add_option("graph", graph_file, "Graph file (YAML)")->required()->check(CLI::ExistingFile);
+  run->add_option("--set", sets, "Override a variable (name=value) or a stage parameter (stage.param=value)")->type_name("KEY=VALUE");
+  run->add_flag("--stats", stats, "Print per-stage calls and times, queue drops and end-to-end latency at the end");
+  run->add_option("--drain-timeout", drain_timeout, "Seconds allowed for in-flight frames to finish after a stop")->capture_default_str();
+
+  auto* check = app.add_subcommand("check", "Validate a graph (plugins, types, parameters, connections) without running it");
+  check->add_option("graph", graph_file, "Graph file (YAML)")->required()->check(CLI::ExistingFile);
+  check->add_option("--set", sets, "Override a variable or a stage parameter")->type_name("KEY=VALUE");
+
+  auto* expand = app.add_subcommand("expand", "Print the resolved graph (includes, variables, --set and defaults applied)");
+  expand->add_option("graph", graph_file, "Graph file (YAML)")->required()->check(CLI::ExistingFile);
+  expand->add_option("--set", sets, "Override a variable or a stage parameter")->type_name("KEY=VALUE");
+
+  auto* dot = app.add_subcommand("dot", "Print the graph in Graphviz format (dichflow dot g.yaml | dot -Tpng -o g.png)");
+  dot->add_option("graph", graph_file, "Graph file (YAML)")->required()->check(CLI::ExistingFile);
+  dot->add_option("--set", sets, "Override a variable or a stage parameter")->type_name("KEY=VALUE");
+
+  auto* plugins = app.add_subcommand("plugins", "List the plugins found, their stages and resources, and any that failed to load");
+  plugins->add_flag("--json", json, "Machine-readable output");
+
+  auto* inspect = app.add_subcommand("inspect", "Describe a stage or resource type: ports, parameters with types, defaults, ranges, docs");
+  inspect->add_option("type", stage_type, "Stage or resource type, e.g. dich.pairing")->required();
+  inspect->add_flag("--json", json, "Machine-readable output");
+
+  CLI11_PARSE(app, argc, argv);
+
+  dichflow::LogLevel level;
+  if (!dichflow::parse_log_level(common.log_level, level)) {
+    std::cerr << "error: --log-level " << common.log_level << ": expected trace, debug, info, warn, error or off\n";
+    return kExitInvalid;
+  }
+  dichflow::set_log_level(level);
+
+  dichflow::Engine engine;
+  setup_engine(engine, common);
+
+  if (*plugins) {
+    engine.load_search_path();
+    if (json) {
+      std::cout << "{\"plugins\": [";
+      bool first = true;
+      for (auto& p : engine.plugins()) {
+        std::cout << (first ? "" : ",") << "\n  {\"name\": \"" << p.name << "\", \"version\": \"" << p.version << "\", \"file\": \"" << p.file
+                  << "\", \"stages\": [";
+        for (std::size_t i = 0; i < p.stages.size(); ++i) std::cout << (i ? ", " : "") << "\"" << p.stages[i] << "\"";
+        std::cout << "], \"resources\": [";
+        for (std::size_t i = 0; i < p.resources.size(); ++i) std::cout << (i ? ", " : "") << "\"" << p.resources[i] << "\"";
+        std::cout << "]}";
+        first = false;
+      }
+      std::cout << "\n], \"failures\": [";
+      first = true;
+      for (auto& f : engine.plugin_failures()) {
+        std::cout << (first ? "" : ",") << "\n  {\"file\": \"" << f.file << "\", \"message\": \"";
+        for (char c : f.message) std::cout << (c == '"' ? std::string("\\\"") : std::string(1, c));
+        std::cout << "\"}";
+        first = false;
+      }
+      std::cout << "\n]}\n";
+    } else {
+      std::cout << "Search path:\n";
+      for (auto& [d, o] : engine.search_path()) std::cout << "  " << d << "  (" << o << ")\n";
+      std::cout << "\n";
+      for (auto& p : engine.plugins()) {
+        std::cout << p.name << " " << p.version << "  " << p.file << "\n    " << p.description << "\n";
+        for (auto& s : p.stages) {
+          auto* spec = engine.find_stage(s);
+          std::cout << "    stage     " << s << (spec ? "  — " + spec->doc() : "") << "\n";
+        }
+        for (auto& r : p.resources) {
+          auto* spec = engine.find_resource(r);
+          std::cout << "    resource  " << r << (spec ? "  — " + spec->doc() : "") << "\n";
+        }
+      }
+      if (engine.plugins().empty()) std::cout << "(no plugins found)\n";
+      for (auto& f : engine.plugin_failures()) std::cerr << "error: plugin " << f.file << ": " << f.message << "\n";
+    }
+    return engine.plugin_failures().empty() ? kExitOk : kExitPlugin;
+  }
+
+  if (*inspect) {
+    engine.load_search_path();
+    print_plugin_warnings(engine);
+    if (auto* s = engine.find_stage(stage_type)) {
+      std::cout << dichflow::describe_stage(*s, json);
+      return kExitOk;
+    }
+    if (auto* r = engine.find_resource(stage_type)) {
+      std::cout << dichflow::describe_resource(*r, json);
+      return kExitOk;
+    }
+    std::vector<std::string> names;
+    for (auto* s : engine.stages()) names.push_back(s->type());
+    for (auto* r : engine.resources()) names.push_back(r->type());
+    auto near = dichflow::nearest_names(stage_type, names);
+    std::cerr << "error: no stage or resource type '" << stage_type << "'";
+    if (!near.empty()) std::cerr << "; did you mean '" << near.front() << "'?";
+    std::cerr << "\n  (`dichflow plugins` lists them all)\n";
+    return kExitPlugin;
+  }
+
+  dichflow::Graph graph;
+  if (int rc = load(engine, graph_file, sets, graph); rc != kExitOk) return rc;
+
+  if (*check) {
+    std::cout << graph_file << ": ok\n";
+    return kExitOk;
+  }
+  if (*expand) {
+    std::cout << graph.expanded_yaml();
+    return kExitOk;
+  }
+  if (*dot) {
+    std::cout << graph.dot();
+    return kExitOk;
+  }
+
+  // run
+  std::atomic<int> signals_seen{0};
+  std::thread signal_thread([&] {
+    while (true) {
+      int sig = 0;
+      if (sigwait(&signals, &sig) != 0) continue;
+      if (sig == SIGUSR1) return;  // run finished: the main thread wakes us to exit
+      if (signals_seen.fetch_add(1) == 0) {
+        std::cerr << "\n" << (sig == SIGINT ? "SIGINT" : "SIGTERM")
+                  << ": stopping the graph (sources stop, in-flight frames drain, every stage is stopped); "
+                     "press Ctrl-C again to exit at once\n";
+        graph.stop();
+      } else {
+        std::cerr << "second signal: exiting now\n";
+        dichflow::run_emergency_hooks();
+        std::_Exit(kExitSignal);
+      }
+    }
+  });
+  dichflow::RunOptions options;
+  options.collect_stats = true;
+  options.drain_timeout = std::chrono::milliseconds(static_cast<long>(drain_timeout * 1000));
+  dichflow::RunResult result = graph.run(options);
+
+  if (stats) std::cerr << "\n" << result.stats_table();
+  int rc = kExitOk;
+  if (result.status == dichflow::RunResult::Status::Failed) {
+    std::cerr << "error: " << result.error << "\n";
+    rc = kExitRunFailed;
+  } else if (signals_seen > 0) {
+    rc = kExitSignal;
+  }
+  pthread_kill(signal_thread.native_handle(), SIGUSR1);
+  signal_thread.join();
+  if (result.drain_timed_out) {
+    // A stage is stuck; its thread cannot be joined. Leave without running destructors that would wait.
+    std::fflush(stdout);
+    std::fflush(stderr);
+    std::_Exit(rc);
+  }
+  return rc;
+}

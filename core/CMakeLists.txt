@@ -1,0 +1,49 @@
+# The engine library (libdichflow) and the SDK headers plugin authors compile against.
+configure_file(include/dichflow/version.hpp.in "${CMAKE_CURRENT_BINARY_DIR}/include/dichflow/version.hpp" @ONLY)
+
+add_library(dichflow_core SHARED
+  src/diagnostics.cpp
+  src/graph_loader.cpp
+  src/resolve.cpp
+  src/registry.cpp
+  src/executor.cpp
+  src/engine.cpp
+  src/describe.cpp
+  src/log.cpp)
+add_library(dichflow::core ALIAS dichflow_core)
+set_target_properties(dichflow_core PROPERTIES
+  OUTPUT_NAME dichflow
+  VERSION ${PROJECT_VERSION}
+  SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR}
+  EXPORT_NAME core
+  LIBRARY_OUTPUT_DIRECTORY "${CMAKE_BINARY_DIR}/lib")
+target_include_directories(dichflow_core PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_BINARY_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_compile_features(dichflow_core PUBLIC cxx_std_20)
+target_compile_options(dichflow_core PRIVATE ${DICHFLOW_WARNINGS})
+# yaml-cpp and TBB stay private: plugins see only the SDK headers.
+target_link_libraries(dichflow_core PRIVATE yaml-cpp TBB::tbb spdlog::spdlog Threads::Threads ${CMAKE_DL_LIBS})
+
+# Standard messages that need OpenCV (images). Header-only; plugins that use them link dichflow::msgs.
+add_library(dichflow_msgs INTERFACE)
+add_library(dichflow::msgs ALIAS dichflow_msgs)
+set_target_properties(dichflow_msgs PROPERTIES EXPORT_NAME msgs)
+target_link_libraries(dichflow_msgs INTERFACE dichflow_core opencv_core)
+
+install(TARGETS dichflow_core dichflow_msgs EXPORT dichflowTargets
+  LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(DIRECTORY include/dichflow DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} FILES_MATCHING PATTERN "*.hpp")
+install(FILES "${CMAKE_CURRENT_BINARY_DIR}/include/dichflow/version.hpp" DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/dichflow)
+
+include(CMakePackageConfigHelpers)
+set(DICHFLOW_CMAKE_DIR "${CMAKE_INSTALL_LIBDIR}/cmake/dichflow")
+install(EXPORT dichflowTargets NAMESPACE dichflow:: DESTINATION "${DICHFLOW_CMAKE_DIR}")
+configure_package_config_file("${PROJECT_SOURCE_DIR}/cmake/dichflowConfig.cmake.in"
+  "${CMAKE_CURRENT_BINARY_DIR}/dichflowConfig.cmake" INSTALL_DESTINATION "${DICHFLOW_CMAKE_DIR}")
+write_basic_package_version_file("${CMAKE_CURRENT_BINARY_DIR}/dichflowConfigVersion.cmake" COMPATIBILITY SameMinorVersion)
+install(FILES "${CMAKE_CURRENT_BINARY_DIR}/dichflowConfig.cmake" "${CMAKE_CURRENT_BINARY_DIR}/dichflowConfigVersion.cmake"
+  "${PROJECT_SOURCE_DIR}/cmake/DichflowPlugin.cmake" DESTINATION "${DICHFLOW_CMAKE_DIR}")

@@ -1,0 +1,579 @@
+// YAML graph files -> GraphDecl: includes, variables, overrides; every structural problem reported with its
+// file:line:column. Type-level checks (stage types, parameters, ports) happen in resolve.cpp.
+#include <yaml-cpp/yaml.h>
+
+#include <algorithm>
+#include <cstdlib>
+#include <fstream>
+#include <regex>
+#include <set>
+#include <sstream>
+
+#include "graph_model.hpp"
+
+namespace fs = std::filesystem;
+
+namespace dichflow {
+
+namespace {
+
+std::string join(const std::vector<std::string>& v, const std::string& sep = ", ") {
+  std::string s;
+  for (std::size_t i = 0; i < v.size(); ++i) s += (i ? sep : "") + v[i];
+  return s;
+}
+
+std::string did_you_mean(const std::string& word, const std::vector<std::string>& candidates) {
+  auto near = nearest_names(word, candidates);
+  if (near.empty()) return candidates.empty() ? std::string() : "expected one of: " + join(candidates);
+  return "did you mean '" + near.front() + "'? (expected one of: " + join(candidates) + ")";
+}
+
+struct Variable {
+  std::string value;
+  bool defined = false;  // has a default or was set
+  SourceLocation where;
+};
+
+struct Interface {
+  std::map<std::string, std::vector<Endpoint>> inputs;  // interface name -> inner endpoints (full names)
+  std::map<std::string, Endpoint> outputs;
+};
+
+class Parser {
+ public:
+  Parser(Diagnostics& d, const std::vector<Override>& overrides) : diags_(d), overrides_(overrides) {}
+
+  GraphDecl parse_top(const YAML::Node& root, const std::string& file, const fs::path& base_dir) {
+    std::error_code ec;
+    if (fs::exists(file, ec)) include_stack_.push_back(fs::weakly_canonical(file, ec).string());
+    GraphDecl g;
+    g.file = file;
+    g.base_dir = base_dir;
+    std::map<std::string, std::string> var_overrides;
+    for (auto& o : overrides_)
+      if (o.key.find('.') == std::string::npos) var_overrides[o.key] = o.value;
+    parse_document(root, file, base_dir, "", var_overrides, g, /*top=*/true, nullptr);
+    apply_stage_overrides(g);
+    return g;
+  }
+
+ private:
+  Diagnostics& diags_;
+  const std::vector<Override>& overrides_;
+  std::vector<std::string> include_stack_;
+  std::map<std::string, Interface> interfaces_;  // include prefix (without '/') -> interface
+  std::set<std::string> used_var_overrides_;
+
+  SourceLocation at(const std::string& file, const YAML::Node& n) const {
+    const YAML::Mark m = n.Mark();
+    if (m.line < 0) return {file, 0, 0};
+    return {file, m.line + 1, m.column + 1};
+  }
+
+  // Iterates a map, reporting unknown and duplicate keys. Returns false when `n` is not a map.
+  template <class F>
+  bool for_each_key(const YAML::Node& n, const std::string& file, const std::string& what,
+                    const std::vector<std::string>& allowed, F&& f) {
+    if (!n.IsMap()) {
+      diags_.error(at(file, n), what + " must be a mapping (key: value lines)",
+                   allowed.empty() ? "" : "keys: " + join(allowed));
+      return false;
+    }
+    std::set<std::string> seen;
+    for (auto it = n.begin(); it != n.end(); ++it) {
+      const std::string key = it->first.as<std::string>("");
+      if (!seen.insert(key).second) {
+        diags_.error(at(file, it->first), "duplicate key '" + key + "' in " + what,
+                     "each key may appear once; remove or rename one of them");
+        continue;
+      }
+      if (!allowed.empty() && std::find(allowed.begin(), allowed.end(), key) == allowed.end()) {
+        diags_.error(at(file, it->first), "unknown key '" + key + "' in " + what, did_you_mean(key, allowed));
+        continue;
+      }
+      f(key, it->first, it->second);
+    }
+    return true;
+  }
+
+  std::optional<std::string> scalar(const YAML::Node& n, const std::string& file, const std::string& what) {
+    if (!n.IsScalar()) {
+      diags_.error(at(file, n), what + " must be a single value, not a " + (n.IsMap() ? "mapping" : n.IsSequence() ? "list" : "null"));
+      return std::nullopt;
+    }
+    return n.Scalar();
+  }
+
+  // ${name}, ${name:-default}, ${env:NAME}, ${env:NAME:-default}; "$$" is a literal '$'.
+  std::string substitute(const std::string& text, const std::map<std::string, Variable>& vars, const SourceLocation& where) {
+    std::string out;
+    for (std::size_t i = 0; i < text.size(); ++i) {
+      if (text[i] != '$') { out += text[i]; continue; }
+      if (i + 1 < text.size() && text[i + 1] == '$') { out += '$'; ++i; continue; }
+      if (i + 1 >= text.size() || text[i + 1] != '{') { out += '$'; continue; }
+      const std::size_t close = text.find('}', i + 2);
+      if (close == std::string::npos) {
+        diags_.error(where, "unterminated variable reference in '" + text + "'", "write ${name} or ${name:-default}; a literal $ is $$");
+        return text;
+      }
+      std::string expr = text.substr(i + 2, close - i - 2);
+      std::optional<std::string> fallback;
+      if (auto p = expr.find(":-"); p != std::string::npos) {
+        fallback = expr.substr(p + 2);
+        expr = expr.substr(0, p);
+      }
+      if (expr.rfind("env:", 0) == 0) {
+        const std::string env = expr.substr(4);
+        const char* v = std::getenv(env.c_str());
+        if (v) out += v;
+        else if (fallback) out += *fallback;
+        else diags_.error(where, "environment variable " + env + " is not set", "set it, or give a default: ${env:" + env + ":-value}");
+      } else {
+        auto it = vars.find(expr);
+        if (it != vars.end() && it->second.defined) out += it->second.value;
+        else if (fallback) out += *fallback;
+        else if (it != vars.end())
+          diags_.error(where, "variable '" + expr + "' has no value", "give it with --set " + expr + "=VALUE (or `with:` when included)");
+        else {
+          std::vector<std::string> names;
+          for (auto& [k, v] : vars) names.push_back(k);
+          diags_.error(where, "unknown variable '" + expr + "'",
+                       names.empty() ? "declare it under `variables:`" : did_you_mean(expr, names) + "; or declare it under `variables:`");
+        }
+      }
+      i = close;
+    }
+    return out;
+  }
+
+  ScalarDecl scalar_decl(const YAML::Node& n, const std::string& file, const fs::path& base, const std::map<std::string, Variable>& vars,
+                         const std::string& what) {
+    ScalarDecl s;
+    s.where = at(file, n);
+    s.base_dir = base;
+    if (auto v = scalar(n, file, what)) s.text = substitute(*v, vars, s.where);
+    return s;
+  }
+
+  void parse_params(const YAML::Node& n, const std::string& file, const fs::path& base, const std::map<std::string, Variable>& vars,
+                    const std::string& owner, std::vector<std::pair<std::string, ScalarDecl>>& params,
+                    std::map<std::string, SourceLocation>& key_where) {
+    for_each_key(n, file, "params of " + owner, {}, [&](const std::string& key, const YAML::Node& k, const YAML::Node& v) {
+      key_where[key] = at(file, k);
+      params.emplace_back(key, scalar_decl(v, file, base, vars, "parameter '" + key + "' of " + owner));
+    });
+  }
+
+  void parse_document(const YAML::Node& root, const std::string& file, const fs::path& base, const std::string& prefix,
+                      const std::map<std::string, std::string>& given, GraphDecl& g, bool top, Interface* iface) {
+    if (!root.IsDefined() || root.IsNull()) {
+      diags_.error({file, 1, 1}, "the graph file is empty", "a graph has at least `stages:`; see docs/graph-format.md");
+      return;
+    }
+    static const std::vector<std::string> top_keys{"dichflow", "name", "description", "variables", "settings", "plugin_path",
+                                                   "include", "resources", "stages", "connections", "inputs", "outputs"};
+    if (!root.IsMap()) {
+      diags_.error(at(file, root), "a graph file must be a mapping with keys such as stages: and connections:",
+                   "expected keys: " + join(top_keys));
+      return;
+    }
+    std::map<std::string, YAML::Node> sections;
+    std::map<std::string, YAML::Node> section_keys;
+    for_each_key(root, file, "the graph file", top_keys, [&](const std::string& key, const YAML::Node& k, const YAML::Node& v) {
+      sections[key] = v;
+      section_keys[key] = k;
+    });
+
+    if (sections.count("dichflow")) {
+      auto v = scalar(sections["dichflow"], file, "dichflow (format version)");
+      if (v && *v != "1") diags_.error(at(file, sections["dichflow"]), "unsupported graph format version '" + *v + "'", "this dichflow reads format 1: write `dichflow: 1`");
+    }
+
+    // Variables: declared defaults, then what the includer (or the command line) gives.
+    std::map<std::string, Variable> vars;
+    if (sections.count("variables")) {
+      for_each_key(sections["variables"], file, "variables", {}, [&](const std::string& key, const YAML::Node& k, const YAML::Node& v) {
+        Variable var;
+        var.where = at(file, k);
+        if (v.IsMap()) {
+          for_each_key(v, file, "variable '" + key + "'", {"default", "doc"}, [&](const std::string& vk, const YAML::Node&, const YAML::Node& vv) {
+            if (vk == "default") {
+              if (auto s = scalar(vv, file, "default of variable '" + key + "'")) { var.value = *s; var.defined = true; }
+            }
+          });
+        } else if (v.IsNull()) {
+          var.defined = false;  // must be given
+        } else if (auto s = scalar(v, file, "variable '" + key + "'")) {
+          var.value = *s;
+          var.defined = true;
+        }
+        vars[key] = var;
+      });
+    }
+    for (auto& [k, v] : given) {
+      auto it = vars.find(k);
+      if (it == vars.end()) {
+        if (top) {
+          std::vector<std::string> names;
+          for (auto& [n, _] : vars) names.push_back(n);
+          diags_.error({"<command line>", 0, 0}, "--set " + k + "=...: the graph declares no variable '" + k + "'",
+                       names.empty() ? "the graph has no variables; to set a stage parameter write --set STAGE.PARAM=VALUE"
+                                     : did_you_mean(k, names) + "; to set a stage parameter write --set STAGE.PARAM=VALUE");
+        }
+        continue;
+      }
+      it->second.value = v;
+      it->second.defined = true;
+    }
+    // Variable defaults may refer to the environment or to earlier variables.
+    for (auto& [k, v] : vars)
+      if (v.defined) v.value = substitute(v.value, vars, v.where);
+    if (top)
+      for (auto& [k, v] : vars) g.variables[k] = v.defined ? v.value : std::string("<unset>");
+
+    if (top) {
+      if (sections.count("name")) if (auto v = scalar(sections["name"], file, "name")) g.name = *v;
+      if (sections.count("description")) if (auto v = scalar(sections["description"], file, "description")) g.description = *v;
+    }
+
+    if (sections.count("settings")) {
+      if (!top) {
+        diags_.error(at(file, section_keys["settings"]), "settings: belongs in the top-level graph, not in an included file",
+                     "move it to the graph that includes this file");
+      } else {
+        for_each_key(sections["settings"], file, "settings", {"max_frames_in_flight", "drain_timeout"},
+                     [&](const std::string& key, const YAML::Node&, const YAML::Node& v) {
+                       auto s = scalar_decl(v, file, base, vars, key);
+                       try {
+                         std::size_t used = 0;
+                         if (key == "max_frames_in_flight") {
+                           long n = std::stol(s.text, &used);
+                           if (used != s.text.size() || n < 1 || n > 100000) throw std::invalid_argument("");
+                           g.settings.max_frames_in_flight = static_cast<std::size_t>(n);
+                         } else {
+                           double sec = std::stod(s.text, &used);
+                           if (used != s.text.size() || sec <= 0 || sec > 3600) throw std::invalid_argument("");
+                           g.settings.drain_timeout = std::chrono::milliseconds(static_cast<long>(sec * 1000));
+                         }
+                       } catch (const std::exception&) {
+                         diags_.error(s.where, "settings." + key + ": '" + s.text + "' is not valid",
+                                      key == "max_frames_in_flight" ? "an integer from 1 to 100000" : "seconds, a number above 0 (e.g. 5 or 0.5)");
+                       }
+                     });
+      }
+    }
+
+    if (sections.count("plugin_path")) {
+      const YAML::Node& pp = sections["plugin_path"];
+      std::vector<YAML::Node> items;
+      if (pp.IsSequence()) for (auto x : pp) items.push_back(x);
+      else items.push_back(pp);
+      for (auto& item : items) {
+        auto s = scalar_decl(item, file, base, vars, "plugin_path entry");
+        fs::path p(s.text);
+        if (p.is_relative()) p = base / p;
+        g.plugin_dirs.emplace_back(p.lexically_normal(), s.where);
+      }
+    }
+
+    if (sections.count("resources")) {
+      for_each_key(sections["resources"], file, "resources", {}, [&](const std::string& key, const YAML::Node& k, const YAML::Node& v) {
+        ResourceDecl r;
+        r.name = prefix + key;
+        r.where = at(file, k);
+        r.scope = prefix;
+        for (auto& existing : g.resources)
+          if (existing.name == r.name)
+            diags_.error(r.where, "duplicate resource name '" + r.name + "'", "first declared at " + existing.where.str());
+        bool has_type = false;
+        for_each_key(v, file, "resource '" + key + "'", {"type", "params", "doc"}, [&](const std::string& rk, const YAML::Node&, const YAML::Node& rv) {
+          if (rk == "type") {
+            if (auto s = scalar(rv, file, "type")) { r.type = *s; r.type_where = at(file, rv); has_type = true; }
+          } else if (rk == "params") {
+            parse_params(rv, file, base, vars, "resource '" + r.name + "'", r.params, r.param_key_where);
+          }
+        });
+        if (!has_type && v.IsMap()) diags_.error(r.where, "resource '" + key + "' has no type", "add `type: PLUGIN.TYPE` (see `dichflow plugins`)");
+        g.resources.push_back(std::move(r));
+      });
+    }
+
+    if (sections.count("stages")) {
+      for_each_key(sections["stages"], file, "stages", {}, [&](const std::string& key, const YAML::Node& k, const YAML::Node& v) {
+        StageDecl s;
+        s.name = prefix + key;
+        s.where = at(file, k);
+        s.file = file;
+        if (key.find_first_of("./ ") != std::string::npos || key.empty())
+          diags_.error(s.where, "stage name '" + key + "' may not contain '.', '/' or spaces", "use letters, digits, '_' and '-'");
+        for (auto& existing : g.stages)
+          if (existing.name == s.name)
+            diags_.error(s.where, "duplicate stage name '" + s.name + "'", "first declared at " + existing.where.str());
+        bool has_type = false;
+        for_each_key(v, file, "stage '" + key + "'", {"type", "params", "pace", "doc"}, [&](const std::string& sk, const YAML::Node&, const YAML::Node& sv) {
+          if (sk == "type") {
+            if (auto t = scalar(sv, file, "type")) { s.type = *t; s.type_where = at(file, sv); has_type = true; }
+          } else if (sk == "params") {
+            parse_params(sv, file, base, vars, "stage '" + s.name + "'", s.params, s.param_key_where);
+          } else if (sk == "pace") {
+            auto p = scalar_decl(sv, file, base, vars, "pace");
+            s.pace_where = p.where;
+            if (p.text != "recorded" && p.text != "max")
+              diags_.error(p.where, "pace: '" + p.text + "' is not a pacing mode", "use `recorded` (replay at the recorded rate) or `max` (as fast as possible)");
+            else s.pace = p.text;
+          }
+        });
+        if (!has_type && v.IsMap()) diags_.error(s.where, "stage '" + key + "' has no type", "add `type: PLUGIN.TYPE` (list them with `dichflow plugins`)");
+        g.stages.push_back(std::move(s));
+      });
+    }
+
+    if (sections.count("include")) {
+      const YAML::Node& inc = sections["include"];
+      if (!inc.IsSequence()) {
+        diags_.error(at(file, inc), "include: must be a list of {file:, as:, with:} entries", "e.g.\n      include:\n        - {file: perception.yaml, as: perception}");
+      } else {
+        for (auto entry : inc) parse_include(entry, file, base, prefix, vars, g);
+      }
+    }
+
+    if (sections.count("connections")) {
+      const YAML::Node& cs = sections["connections"];
+      if (!cs.IsSequence()) {
+        diags_.error(at(file, cs), "connections: must be a list", "e.g.\n      connections:\n        - camera.image -> diff.image");
+      } else {
+        for (auto c : cs) parse_connection(c, file, base, prefix, vars, g);
+      }
+    }
+
+    if (iface) {
+      if (sections.count("inputs"))
+        for_each_key(sections["inputs"], file, "inputs (interface of this subgraph)", {}, [&](const std::string& key, const YAML::Node&, const YAML::Node& v) {
+          std::vector<YAML::Node> items;
+          if (v.IsSequence()) for (auto x : v) items.push_back(x);
+          else items.push_back(v);
+          for (auto& item : items) {
+            auto s = scalar_decl(item, file, base, vars, "interface input '" + key + "'");
+            for (auto& e : endpoint(s.text, s.where, prefix, /*as_input=*/true)) iface->inputs[key].push_back(e);
+          }
+        });
+      if (sections.count("outputs"))
+        for_each_key(sections["outputs"], file, "outputs (interface of this subgraph)", {}, [&](const std::string& key, const YAML::Node&, const YAML::Node& v) {
+          auto s = scalar_decl(v, file, base, vars, "interface output '" + key + "'");
+          auto eps = endpoint(s.text, s.where, prefix, /*as_input=*/false);
+          if (!eps.empty()) iface->outputs[key] = eps.front();
+        });
+    }
+  }
+
+  void parse_include(const YAML::Node& entry, const std::string& file, const fs::path& base, const std::string& prefix,
+                     const std::map<std::string, Variable>& vars, GraphDecl& g) {
+    std::string inc_file, alias;
+    SourceLocation file_where = at(file, entry), alias_where = at(file, entry);
+    std::map<std::string, std::string> with;
+    if (entry.IsScalar()) {
+      inc_file = substitute(entry.Scalar(), vars, file_where);
+    } else {
+      for_each_key(entry, file, "include entry", {"file", "as", "with"}, [&](const std::string& k, const YAML::Node&, const YAML::Node& v) {
+        if (k == "file") { auto s = scalar_decl(v, file, base, vars, "include file"); inc_file = s.text; file_where = s.where; }
+        else if (k == "as") { auto s = scalar_decl(v, file, base, vars, "include alias"); alias = s.text; alias_where = s.where; }
+        else if (k == "with")
+          for_each_key(v, file, "with", {}, [&](const std::string& wk, const YAML::Node&, const YAML::Node& wv) {
+            with[wk] = scalar_decl(wv, file, base, vars, "with." + wk).text;
+          });
+      });
+    }
+    if (inc_file.empty()) {
+      diags_.error(file_where, "include entry has no file", "write {file: sub.yaml, as: name}");
+      return;
+    }
+    fs::path p(inc_file);
+    if (p.is_relative()) p = base / p;
+    p = p.lexically_normal();
+    if (alias.empty()) alias = p.stem().string();
+    if (alias.find_first_of("./ ") != std::string::npos)
+      diags_.error(alias_where, "include alias '" + alias + "' may not contain '.', '/' or spaces", "use letters, digits, '_' and '-'");
+    std::error_code ec;
+    if (!fs::exists(p, ec)) {
+      diags_.error(file_where, "included file " + p.string() + " does not exist", "paths in include: are relative to the including file (" + base.string() + ")");
+      return;
+    }
+    const std::string canon = fs::weakly_canonical(p, ec).string();
+    if (std::find(include_stack_.begin(), include_stack_.end(), canon) != include_stack_.end()) {
+      std::string chain;
+      for (auto& f : include_stack_) chain += f + " -> ";
+      diags_.error(file_where, "include cycle: " + chain + canon, "a file may not include itself, directly or through others");
+      return;
+    }
+    YAML::Node root;
+    try {
+      root = YAML::LoadFile(p.string());
+    } catch (const YAML::Exception& e) {
+      diags_.error({p.string(), e.mark.line + 1, e.mark.column + 1}, "malformed YAML: " + e.msg, "check indentation and quoting near this place");
+      return;
+    }
+    const std::string sub_prefix = prefix + alias + "/";
+    Interface iface;
+    include_stack_.push_back(canon);
+    parse_document(root, p.string(), p.parent_path(), sub_prefix, with, g, /*top=*/false, &iface);
+    include_stack_.pop_back();
+    interfaces_[prefix + alias] = std::move(iface);
+  }
+
+  // "stage.port" relative to `prefix`; include aliases resolve through their interface. An input of a
+  // subgraph may fan out to several inner inputs, hence a list.
+  std::vector<Endpoint> endpoint(const std::string& text, const SourceLocation& where, const std::string& prefix, bool as_input) {
+    std::string t = text;
+    t.erase(std::remove_if(t.begin(), t.end(), ::isspace), t.end());
+    const auto dot = t.rfind('.');
+    if (dot == std::string::npos || dot == 0 || dot + 1 == t.size()) {
+      diags_.error(where, "'" + text + "' is not a port reference", "write STAGE.PORT, e.g. camera.image");
+      return {};
+    }
+    Endpoint e{prefix + t.substr(0, dot), t.substr(dot + 1), where};
+    auto it = interfaces_.find(e.stage);
+    if (it == interfaces_.end()) return {e};
+    std::vector<std::string> names;
+    if (as_input) {
+      for (auto& [k, _] : it->second.inputs) names.push_back(k);
+      if (it->second.inputs.count(e.port)) {
+        std::vector<Endpoint> out = it->second.inputs.at(e.port);
+        for (auto& x : out) x.where = where;
+        return out;
+      }
+    } else {
+      for (auto& [k, _] : it->second.outputs) names.push_back(k);
+      if (it->second.outputs.count(e.port)) {
+        Endpoint out = it->second.outputs.at(e.port);
+        out.where = where;
+        return {out};
+      }
+    }
+    diags_.error(where, "subgraph '" + e.stage + "' has no " + (as_input ? "input" : "output") + " '" + e.port + "'",
+                 names.empty() ? std::string("its file declares no `") + (as_input ? "inputs" : "outputs") + ":`" : did_you_mean(e.port, names));
+    return {};
+  }
+
+  void parse_connection(const YAML::Node& c, const std::string& file, const fs::path& base, const std::string& prefix,
+                        const std::map<std::string, Variable>& vars, GraphDecl& g) {
+    ConnectionDecl conn;
+    conn.where = at(file, c);
+    std::string from_text, to_text;
+    SourceLocation from_where = conn.where, to_where = conn.where;
+    if (c.IsScalar()) {
+      const std::string text = substitute(c.Scalar(), vars, conn.where);
+      const auto arrow = text.find("->");
+      if (arrow == std::string::npos) {
+        diags_.error(conn.where, "connection '" + text + "' has no '->'", "write FROM_STAGE.PORT -> TO_STAGE.PORT");
+        return;
+      }
+      from_text = text.substr(0, arrow);
+      to_text = text.substr(arrow + 2);
+      to_where.column += static_cast<int>(arrow) + 2 + static_cast<int>(to_text.find_first_not_of(' '));
+      if (c.Tag() == "!") to_where.column += 1;  // quoted scalar: the text starts after the quote
+    } else if (c.IsMap()) {
+      for_each_key(c, file, "connection", {"from", "to", "queue", "capacity", "back_edge"}, [&](const std::string& k, const YAML::Node&, const YAML::Node& v) {
+        auto s = scalar_decl(v, file, base, vars, "connection " + k);
+        if (k == "from") { from_text = s.text; from_where = s.where; }
+        else if (k == "to") { to_text = s.text; to_where = s.where; }
+        else if (k == "queue") {
+          if (s.text == "block") conn.policy = QueuePolicy::Block;
+          else if (s.text == "latest") conn.policy = QueuePolicy::Latest;
+          else diags_.error(s.where, "queue: '" + s.text + "' is not a queue policy",
+                            "use `block` (lossless, the default: offline replays, recorders) or `latest` (keep the newest `capacity` frames, drop older ones: live cameras)");
+        } else if (k == "capacity") {
+          try {
+            std::size_t used = 0;
+            long n = std::stol(s.text, &used);
+            if (used != s.text.size() || n < 1 || n > 1000000) throw std::invalid_argument("");
+            conn.capacity = static_cast<std::size_t>(n);
+          } catch (const std::exception&) {
+            diags_.error(s.where, "capacity: '" + s.text + "' is not valid", "an integer from 1 to 1000000");
+          }
+        } else if (k == "back_edge") {
+          if (s.text == "true") conn.back_edge = true;
+          else if (s.text == "false") conn.back_edge = false;
+          else diags_.error(s.where, "back_edge: '" + s.text + "' is not true or false");
+        }
+      });
+      if (from_text.empty() || to_text.empty()) {
+        diags_.error(conn.where, "connection needs both from: and to:", "e.g. {from: camera.image, to: diff.image, queue: latest}");
+        return;
+      }
+    } else {
+      diags_.error(conn.where, "a connection is a string 'a.out -> b.in' or a mapping {from:, to:, queue:, capacity:}");
+      return;
+    }
+    auto from = endpoint(from_text, from_where, prefix, false);
+    auto targets = endpoint(to_text, to_where, prefix, true);
+    if (from.empty() || targets.empty()) return;
+    for (auto& t : targets) {
+      ConnectionDecl cc = conn;
+      cc.from = from.front();
+      cc.to = t;
+      g.connections.push_back(cc);
+    }
+  }
+
+  void apply_stage_overrides(GraphDecl& g) {
+    for (auto& o : overrides_) {
+      const auto dot = o.key.rfind('.');
+      if (dot == std::string::npos) continue;
+      const std::string stage = o.key.substr(0, dot), param = o.key.substr(dot + 1);
+      auto it = std::find_if(g.stages.begin(), g.stages.end(), [&](auto& s) { return s.name == stage; });
+      if (it == g.stages.end()) {
+        std::vector<std::string> names;
+        for (auto& s : g.stages) names.push_back(s.name);
+        diags_.error({"<command line>", 0, 0}, "--set " + o.key + "=...: no stage named '" + stage + "'", did_you_mean(stage, names));
+        continue;
+      }
+      ScalarDecl s;
+      s.text = o.value;
+      s.where = {"<command line>", 0, 0};
+      s.base_dir = fs::current_path();
+      s.from_command_line = true;
+      auto p = std::find_if(it->params.begin(), it->params.end(), [&](auto& kv) { return kv.first == param; });
+      if (p != it->params.end()) p->second = s;
+      else {
+        it->params.emplace_back(param, s);
+        it->param_key_where[param] = s.where;
+      }
+    }
+  }
+};
+
+}  // namespace
+
+GraphDecl parse_graph_string(const std::string& yaml, const std::string& name, const fs::path& base_dir,
+                             const std::vector<Override>& overrides, Diagnostics& diags) {
+  YAML::Node root;
+  try {
+    root = YAML::Load(yaml);
+  } catch (const YAML::Exception& e) {
+    diags.error({name, e.mark.line + 1, e.mark.column + 1}, "malformed YAML: " + e.msg, "check indentation and quoting near this place");
+    GraphDecl g;
+    g.file = name;
+    g.base_dir = base_dir;
+    return g;
+  }
+  Parser p(diags, overrides);
+  return p.parse_top(root, name, base_dir);
+}
+
+GraphDecl parse_graph_file(const fs::path& file, const std::vector<Override>& overrides, Diagnostics& diags) {
+  std::ifstream in(file);
+  if (!in) {
+    diags.error({file.string(), 0, 0}, "cannot open graph file", std::filesystem::exists(file) ? "check its permissions" : "no such file");
+    GraphDecl g;
+    g.file = file.string();
+    return g;
+  }
+  std::stringstream ss;
+  ss << in.rdbuf();
+  fs::path base = file.parent_path();
+  if (base.empty()) base = ".";
+  return parse_graph_string(ss.str(), file.string(), base, overrides, diags);
+}
+
+}  // namespace dichflow

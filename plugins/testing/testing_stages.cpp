@@ -1,0 +1,365 @@
+// Stages for testing graphs and the engine itself. Each is small and deterministic.
+#include <dichflow/log.hpp>
+#include <dichflow/msgs/robot.hpp>
+#include <dichflow/plugin.hpp>
+
+#include <chrono>
+#include <condition_variable>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <mutex>
+#include <sstream>
+#include <thread>
+
+namespace {
+
+using dichflow::Config;
+using dichflow::ProcessContext;
+using dichflow::StageSpec;
+using dichflow::msgs::Scalar;
+
+void spin_for(std::chrono::microseconds d) {
+  // Busy work, not sleep: it occupies a core like real processing does (for throughput measurements).
+  const auto end = std::chrono::steady_clock::now() + d;
+  volatile double x = 0;
+  while (std::chrono::steady_clock::now() < end) x = x + 1;
+}
+
+class Counter : public dichflow::Stage {
+ public:
+  static StageSpec spec() {
+    StageSpec s("test.counter", "Emits value = start, start+step, ... as frames 0..count-1");
+    s.source().output<Scalar>("value", "the count");
+    s.param<std::int64_t>("count", 10, "number of frames; 0 = until stopped").min(0);
+    s.param<double>("start", 0.0, "first value");
+    s.param<double>("step", 1.0, "increment per frame");
+    s.param<double>("period", 0.0, "seconds between frames (sleeping, interruptible); also the stamp step").min(0).unit("s");
+    return s;
+  }
+  void configure(const Config& c) override {
+    count_ = c.get<std::int64_t>("count");
+    value_ = c.get<double>("start");
+    step_ = c.get<double>("step");
+    period_ = c.get<double>("period");
+  }
+  bool produce(ProcessContext& ctx) override {
+    if (count_ > 0 && i_ >= count_) return false;
+    if (period_ > 0 && i_ > 0) {
+      std::unique_lock lk(mu_);
+      cv_.wait_for(lk, std::chrono::duration<double>(period_), [&] { return interrupted_; });
+      if (interrupted_) return false;
+    }
+    ctx.set_stamp(static_cast<double>(i_) * (period_ > 0 ? period_ : 1.0 / 30));
+    ctx.out("value", Scalar{value_});
+    value_ += step_;
+    ++i_;
+    return true;
+  }
+  void interrupt() override {
+    std::lock_guard lk(mu_);
+    interrupted_ = true;
+    cv_.notify_all();
+  }
+
+ private:
+  std::int64_t count_ = 0, i_ = 0;
+  double value_ = 0, step_ = 1, period_ = 0;
+  std::mutex mu_;
+  std::condition_variable cv_;
+  bool interrupted_ = false;
+};
+
+// A source that blocks in produce() like a camera waiting for a frame, until interrupt() is called.
+class Blocking : public dichflow::Stage {
+ public:
+  static StageSpec spec() {
+    StageSpec s("test.blocking_source", "Emits `count` frames, then blocks in produce() until the graph stops (like a camera)");
+    s.source().output<Scalar>("value", "frame index");
+    s.param<std::int64_t>("count", 1, "frames before blocking").min(0);
+    return s;
+  }
+  void configure(const Config& c) override { count_ = c.get<std::int64_t>("count"); }
+  bool produce(ProcessContext& ctx) override {
+    if (i_ < count_) {
+      ctx.out("value", Scalar{static_cast<double>(i_++)});
+      return true;
+    }
+    std::unique_lock lk(mu_);
+    cv_.wait(lk, [&] { return interrupted_; });
+    return false;
+  }
+  void interrupt() override {
+    std::lock_guard lk(mu_);
+    interrupted_ = true;
+    cv_.notify_all();
+  }
+
+ private:
+  std::int64_t count_ = 1, i_ = 0;
+  std::mutex mu_;
+  std::condition_variable cv_;
+  bool interrupted_ = false;
+};
+
+template <bool Concurrent>
+class Work : public dichflow::Stage {
+ public:
+  static StageSpec spec() {
+    StageSpec s(Concurrent ? "test.work_parallel" : "test.work",
+                Concurrent ? "value*factor after `busy` microseconds of CPU work; frames processed in parallel"
+                           : "value*factor after `busy` microseconds of CPU work (serial)");
+    s.transform().concurrent(Concurrent).input<Scalar>("value", "input").output<Scalar>("value", "input times factor");
+    s.param<double>("factor", 1.0, "multiplier");
+    s.param<std::int64_t>("busy", 0, "CPU work per frame").min(0).unit("us");
+    s.param<std::int64_t>("sleep", 0, "sleep per frame (not CPU)").min(0).unit("ms");
+    return s;
+  }
+  void configure(const Config& c) override {
+    factor_ = c.get<double>("factor");
+    busy_ = std::chrono::microseconds(c.get<std::int64_t>("busy"));
+    sleep_ = std::chrono::milliseconds(c.get<std::int64_t>("sleep"));
+  }
+  void process(ProcessContext& ctx) override {
+    if (busy_.count()) spin_for(busy_);
+    if (sleep_.count()) std::this_thread::sleep_for(sleep_);
+    ctx.out("value", Scalar{ctx.in<Scalar>("value").value * factor_});
+  }
+
+ private:
+  double factor_ = 1;
+  std::chrono::microseconds busy_{0};
+  std::chrono::milliseconds sleep_{0};
+};
+
+class Skip : public dichflow::Stage {
+ public:
+  static StageSpec spec() {
+    StageSpec s("test.skip", "Passes values through, but produces no result for frames with frame % every == phase");
+    s.transform().input<Scalar>("value", "input").output<Scalar>("value", "input, or nothing");
+    s.param<std::int64_t>("every", 2, "period").min(1);
+    s.param<std::int64_t>("phase", 1, "which frames of each period produce nothing").min(0);
+    return s;
+  }
+  void configure(const Config& c) override {
+    every_ = c.get<std::int64_t>("every");
+    phase_ = c.get<std::int64_t>("phase");
+  }
+  void process(ProcessContext& ctx) override {
+    if (static_cast<std::int64_t>(ctx.header().frame % every_) == phase_) return;
+    ctx.out("value", ctx.in<Scalar>("value"));
+  }
+
+ private:
+  std::int64_t every_ = 2, phase_ = 1;
+};
+
+template <bool OptionalB>
+class Add : public dichflow::Stage {
+ public:
+  static StageSpec spec() {
+    StageSpec s(OptionalB ? "test.add_optional" : "test.add",
+                OptionalB ? "a + b, joined by frame; b may be missing (then a alone)" : "a + b, joined by frame");
+    s.transform().input<Scalar>("a", "first addend");
+    if (OptionalB) s.optional_input<Scalar>("b", "second addend (may be absent)");
+    else s.input<Scalar>("b", "second addend");
+    s.output<Scalar>("sum", "a + b");
+    return s;
+  }
+  void process(ProcessContext& ctx) override {
+    double sum = ctx.in<Scalar>("a").value;
+    if (auto* b = ctx.maybe<Scalar>("b")) sum += b->value;
+    ctx.out("sum", Scalar{sum});
+  }
+};
+
+class Sampler : public dichflow::Stage {
+ public:
+  static StageSpec spec() {
+    StageSpec s("test.sample", "value + the latest `side` value received (0 before any)");
+    s.transform().input<Scalar>("value", "joined input").sampled_input<Scalar>("side", "latest value, any rate, any source");
+    s.output<Scalar>("value", "value + latest side");
+    return s;
+  }
+  void process(ProcessContext& ctx) override {
+    const Scalar* side = ctx.maybe<Scalar>("side");
+    ctx.out("value", Scalar{ctx.in<Scalar>("value").value + (side ? side->value : 0.0)});
+  }
+};
+
+class Fail : public dichflow::Stage {
+ public:
+  static StageSpec spec() {
+    StageSpec s("test.fail", "Passes values through; throws at frame `at` (or in configure/start/stop, for lifecycle tests)");
+    s.transform().input<Scalar>("value", "input").output<Scalar>("value", "input");
+    s.param<std::int64_t>("at", 3, "frame at which process() throws; -1 never").min(-1);
+    s.param<std::string>("phase", "process", "where to throw").choices({"process", "configure", "start", "stop"});
+    return s;
+  }
+  void configure(const Config& c) override {
+    at_ = c.get<std::int64_t>("at");
+    phase_ = c.get<std::string>("phase");
+    if (phase_ == "configure") throw std::runtime_error("configured to fail in configure()");
+  }
+  void start() override {
+    if (phase_ == "start") throw std::runtime_error("configured to fail in start()");
+  }
+  void stop() override {
+    if (phase_ == "stop") throw std::runtime_error("configured to fail in stop()");
+  }
+  void process(ProcessContext& ctx) override {
+    if (phase_ == "process" && at_ >= 0 && ctx.header().frame == static_cast<std::uint64_t>(at_))
+      throw std::runtime_error("deliberate failure at frame " + std::to_string(at_));
+    ctx.out("value", ctx.in<Scalar>("value"));
+  }
+
+ private:
+  std::int64_t at_ = 3;
+  std::string phase_;
+};
+
+// Writes any message's declared fields as one text line per frame.
+class FieldLine : public dichflow::FieldSink {
+ public:
+  void number(std::string_view n, double v) override {
+    std::ostringstream s;
+    s.precision(9);
+    s << v;
+    put(n, s.str());
+  }
+  void integer(std::string_view n, std::int64_t v) override { put(n, std::to_string(v)); }
+  void text(std::string_view n, std::string_view v) override { put(n, std::string(v)); }
+  std::string line;
+
+ private:
+  void put(std::string_view n, const std::string& v) { line += (line.empty() ? "" : " ") + std::string(n) + "=" + v; }
+};
+
+std::string describe(const ProcessContext& ctx, const dichflow::Message& m) {
+  FieldLine f;
+  if (m.type() && m.type()->fields) m.type()->fields(f, m.raw());
+  else f.line = "(" + std::string(m.type_name()) + " declares no fields)";
+  return "frame=" + std::to_string(ctx.header().frame) + " " + f.line;
+}
+
+// Golden-file check (like gst-validate's validateflow): the first run writes the expectation file, later
+// runs compare line by line and fail at the first difference, naming both lines.
+class Golden : public dichflow::Stage {
+ public:
+  static StageSpec spec() {
+    StageSpec s("test.golden", "Compares each frame's fields with a golden file; writes the file when it does not exist");
+    s.sink().any_input("in", "any message type that declares fields");
+    s.required<std::string>("file", "golden file (written on first run, compared after)").path();
+    s.param<bool>("update", false, "rewrite the golden file instead of comparing");
+    return s;
+  }
+  void configure(const Config& c) override {
+    file_ = c.get<std::string>("file");
+    writing_ = c.get<bool>("update") || !std::filesystem::exists(file_);
+    if (!writing_) {
+      std::ifstream in(file_);
+      std::string line;
+      while (std::getline(in, line)) expected_.push_back(line);
+    }
+  }
+  void process(ProcessContext& ctx) override {
+    std::string line = describe(ctx, ctx.input("in"));
+    if (writing_) {
+      lines_.push_back(line);
+      return;
+    }
+    if (n_ >= expected_.size())
+      throw std::runtime_error("golden file " + file_ + " has " + std::to_string(expected_.size()) + " lines, but more frames arrived: " + line);
+    if (expected_[n_] != line)
+      throw std::runtime_error("golden mismatch at line " + std::to_string(n_ + 1) + " of " + file_ + ":\n  expected: " + expected_[n_] +
+                               "\n  actual:   " + line + "\n  (run with --set STAGE.update=true to accept the new output)");
+    ++n_;
+  }
+  void stop() override {
+    if (writing_) {
+      std::filesystem::create_directories(std::filesystem::path(file_).parent_path().empty() ? "." : std::filesystem::path(file_).parent_path());
+      std::ofstream out(file_);
+      for (auto& l : lines_) out << l << "\n";
+      dichflow::log_warn("test.golden: wrote " + std::to_string(lines_.size()) + " lines to " + file_ + " (first run); later runs compare against it");
+    } else if (n_ != expected_.size()) {
+      throw std::runtime_error("golden file " + file_ + " expects " + std::to_string(expected_.size()) + " frames, got " + std::to_string(n_));
+    }
+  }
+
+ private:
+  std::string file_;
+  bool writing_ = false;
+  std::vector<std::string> expected_, lines_;
+  std::size_t n_ = 0;
+};
+
+class Print : public dichflow::Stage {
+ public:
+  static StageSpec spec() {
+    StageSpec s("test.print", "Prints each frame's fields to standard output");
+    s.sink().any_input("in", "any message type");
+    return s;
+  }
+  void process(ProcessContext& ctx) override {
+    std::lock_guard lk(mu_);
+    std::cout << describe(ctx, ctx.input("in")) << "\n" << std::flush;
+  }
+
+ private:
+  std::mutex mu_;
+};
+
+class ExpectCount : public dichflow::Stage {
+ public:
+  static StageSpec spec() {
+    StageSpec s("test.expect_count", "Fails the run at stop() unless exactly `count` messages arrived");
+    s.sink().any_input("in", "any message type");
+    s.required<std::int64_t>("count", "expected number of messages").min(0);
+    return s;
+  }
+  void configure(const Config& c) override { expected_ = c.get<std::int64_t>("count"); }
+  void process(ProcessContext&) override { ++n_; }
+  void stop() override {
+    if (n_ != expected_)
+      throw std::runtime_error("expected " + std::to_string(expected_) + " messages, received " + std::to_string(n_));
+  }
+
+ private:
+  std::int64_t expected_ = 0, n_ = 0;
+};
+
+class StopAt : public dichflow::Stage {
+ public:
+  static StageSpec spec() {
+    StageSpec s("test.stop_at", "Passes values through and asks the graph to stop at frame `at` (like an end of route)");
+    s.transform().input<Scalar>("value", "input").output<Scalar>("value", "input");
+    s.required<std::int64_t>("at", "frame at which to request the stop").min(0);
+    return s;
+  }
+  void configure(const Config& c) override { at_ = c.get<std::int64_t>("at"); }
+  void process(ProcessContext& ctx) override {
+    ctx.out("value", ctx.in<Scalar>("value"));
+    if (ctx.header().frame == static_cast<std::uint64_t>(at_)) ctx.request_stop();
+  }
+
+ private:
+  std::int64_t at_ = 0;
+};
+
+}  // namespace
+
+DICHFLOW_PLUGIN(registry, "testing", "1.0.0", "Stages for graph-level tests: counters, workers, joins, failures, golden files") {
+  registry.stage<Counter>();
+  registry.stage<Blocking>();
+  registry.stage<Work<false>>();
+  registry.stage<Work<true>>();
+  registry.stage<Skip>();
+  registry.stage<Add<false>>();
+  registry.stage<Add<true>>();
+  registry.stage<Sampler>();
+  registry.stage<Fail>();
+  registry.stage<Golden>();
+  registry.stage<Print>();
+  registry.stage<ExpectCount>();
+  registry.stage<StopAt>();
+}
