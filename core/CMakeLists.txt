@@ -26,13 +26,21 @@ target_compile_options(dichflow_core PRIVATE ${DICHFLOW_WARNINGS})
 # yaml-cpp and TBB stay private: plugins see only the SDK headers.
 target_link_libraries(dichflow_core PRIVATE yaml-cpp TBB::tbb spdlog::spdlog Threads::Threads ${CMAKE_DL_LIBS})
 
+# Graph-level test harness for users' tests (GraphHarness).
+add_library(dichflow_testing SHARED src/testing.cpp)
+add_library(dichflow::testing ALIAS dichflow_testing)
+set_target_properties(dichflow_testing PROPERTIES OUTPUT_NAME dichflow_testing EXPORT_NAME testing
+  VERSION ${PROJECT_VERSION} LIBRARY_OUTPUT_DIRECTORY "${CMAKE_BINARY_DIR}/lib")
+target_link_libraries(dichflow_testing PUBLIC dichflow_core)
+target_compile_options(dichflow_testing PRIVATE ${DICHFLOW_WARNINGS})
+
 # Standard messages that need OpenCV (images). Header-only; plugins that use them link dichflow::msgs.
 add_library(dichflow_msgs INTERFACE)
 add_library(dichflow::msgs ALIAS dichflow_msgs)
 set_target_properties(dichflow_msgs PROPERTIES EXPORT_NAME msgs)
 target_link_libraries(dichflow_msgs INTERFACE dichflow_core opencv_core)
 
-install(TARGETS dichflow_core dichflow_msgs EXPORT dichflowTargets
+install(TARGETS dichflow_core dichflow_testing dichflow_msgs EXPORT dichflowTargets
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
   INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})

@@ -285,7 +285,9 @@ struct Graph::Running {
       r.h = victim->h;
       r.outputs.resize(s.outputs.size());
       r.envelopes = victim->envelopes;
-      finish(s, victim->seq, std::move(r));
+      const std::uint64_t seq = victim->seq;
+      victim.reset();  // free the dropped frame's messages before its slot is released
+      finish(s, seq, std::move(r));
     }
     if (pushed) s.node->try_put(0);
   }
@@ -329,6 +331,8 @@ struct Graph::Running {
       }
       if (options.collect_stats) s.calls.add(std::chrono::duration<double, std::milli>(Clock::now() - start).count());
     }
+    // Free the inputs before the frame's slot is released, so that frames in flight bound memory exactly.
+    b.inputs.clear();
     finish(s, b.seq, std::move(r));
   }
 
@@ -697,6 +701,14 @@ RunResult Graph::run(const RunOptions& options) {
   r->options = options;
   std::atomic_store(&running_, r);
   RunResult result = r->execute();
+  if (result.drain_timed_out) {
+    // A stage is still inside process() and will touch this run's state when it returns: keep that state
+    // alive for the rest of the process rather than free it under the stage's feet.
+    static std::mutex mu;
+    static auto* abandoned = new std::vector<std::shared_ptr<Running>>();
+    std::lock_guard lk(mu);
+    abandoned->push_back(r);
+  }
   return result;
 }
 

@@ -152,7 +152,9 @@ class Parser {
     ScalarDecl s;
     s.where = at(file, n);
     s.base_dir = base;
+    const std::size_t errors_before = diags_.error_count();
     if (auto v = scalar(n, file, what)) s.text = substitute(*v, vars, s.where);
+    s.invalid = diags_.error_count() != errors_before;
     return s;
   }
 

@@ -19,6 +19,7 @@ struct ScalarDecl {
   bool quoted = false;        // written as a quoted string in YAML: never a number or bool
   std::filesystem::path base_dir;  // directory of the file that wrote it (for relative paths)
   bool from_command_line = false;
+  bool invalid = false;  // its text could not be formed (already reported): skip further checks
 };
 
 struct StageDecl {

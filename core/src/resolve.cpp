@@ -178,6 +178,7 @@ std::map<std::string, ResolvedParam> resolve_params(const std::vector<ParamSpec>
                             : (near.empty() ? std::string() : "did you mean '" + near.front() + "'? ") + "its parameters: " + join(names));
       continue;
     }
+    if (value.invalid) continue;
     auto v = convert(*it, value, owner, d);
     if (!v) continue;
     ResolvedParam rp{&*it, *v, true, {}};
@@ -203,7 +204,7 @@ std::map<std::string, ResolvedParam> resolve_params(const std::vector<ParamSpec>
   }
   for (auto& p : specs) {
     if (out.count(p.name)) continue;
-    bool given_bad = std::any_of(given.begin(), given.end(), [&](auto& kv) { return kv.first == p.name; });
+    const bool given_bad = std::any_of(given.begin(), given.end(), [&](auto& kv) { return kv.first == p.name; });
     if (given_bad) continue;
     if (p.required()) {
       d.error(owner_where, owner + " needs parameter '" + p.name + "'", "add it under params: — " + describe_expected(p) + "; " + p.doc);

@@ -73,6 +73,7 @@ class StageSpec : public ParamDeclarations {
     return *this;
   }
   StageSpec& add_input(PortSpec p) { inputs_.push_back(std::move(p)); return *this; }
+  StageSpec& add_output(PortSpec p) { outputs_.push_back(std::move(p)); return *this; }
 
   template <class S>
   StageSpec& factory() { factory_ = [] { return std::unique_ptr<Stage>(new S()); }; return *this; }

@@ -1,0 +1,2 @@
+// A shared library that is not a dichflow plugin (no entry point).
+extern "C" int not_a_plugin() { return 42; }
