@@ -108,7 +108,18 @@ int main(int argc, char** argv) {
   inspect->add_option("type", stage_type, "Stage or resource type, e.g. dich.pairing")->required();
   inspect->add_flag("--json", json, "Machine-readable output");
 
-  CLI11_PARSE(app, argc, argv);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    app.exit(e);  // prints the message and the usage hint
+    return kExitInvalid;
+  }
 
   dichflow::LogLevel level;
   if (!dichflow::parse_log_level(common.log_level, level)) {

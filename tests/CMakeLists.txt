@@ -6,3 +6,6 @@ dichflow_add_gtest(engine_tests
   LIBS dichflow_core dichflow_testing
   LABELS engine)
 add_dependencies(engine_tests dichflow_plugin_testing broken_abi_mismatch broken_old_engine broken_no_entry broken_undefined_symbol)
+
+dichflow_add_gtest(cli_tests SOURCES cli/cli_test.cpp LIBS dichflow_core LABELS cli)
+add_dependencies(cli_tests dichflow dichflow_plugin_testing broken_abi_mismatch broken_undefined_symbol)

@@ -1,5 +1,6 @@
 #include <algorithm>
 #include <sstream>
+#include <tuple>
 
 #include "dichflow/engine.hpp"
 
@@ -33,8 +34,19 @@ std::size_t Diagnostics::error_count() const {
                                                 [](auto& d) { return d.severity == Diagnostic::Severity::Error; }));
 }
 std::string Diagnostics::str() const {
+  // In file order, so that a reader can walk down the file; problems found on the same line keep their order.
+  std::vector<std::string> files;  // in order of first appearance
+  for (auto& d : items_)
+    if (std::find(files.begin(), files.end(), d.where.file) == files.end()) files.push_back(d.where.file);
+  auto file_rank = [&](const std::string& f) { return std::find(files.begin(), files.end(), f) - files.begin(); };
+  std::vector<const Diagnostic*> sorted;
+  for (auto& d : items_) sorted.push_back(&d);
+  std::stable_sort(sorted.begin(), sorted.end(), [&](const Diagnostic* a, const Diagnostic* b) {
+    return std::make_tuple(file_rank(a->where.file), a->where.line, a->where.column) <
+           std::make_tuple(file_rank(b->where.file), b->where.line, b->where.column);
+  });
   std::ostringstream out;
-  for (auto& d : items_) out << d.str() << "\n";
+  for (auto* d : sorted) out << d->str() << "\n";
   return out.str();
 }
 void Diagnostics::append(const Diagnostics& other) { items_.insert(items_.end(), other.items_.begin(), other.items_.end()); }

@@ -338,7 +338,7 @@ std::shared_ptr<ResolvedGraph> resolve_graph(GraphDecl decl, const Registry& reg
             for (auto& o : stages[sj].spec->outputs())
               if (!p.type || same_type(o.type, p.type)) candidates.push_back(stages[sj].decl->name + "." + o.name);
         d.error(stages[si].decl->where, "required input " + stages[si].decl->name + "." + p.name + " (" + type_name(p.type) + ") is not connected",
-                candidates.empty() ? "connect an output of type " + type_name(p.type) + " to it"
+                candidates.empty() ? (p.type ? "connect an output of type " + type_name(p.type) + " to it" : std::string("connect any output to it"))
                                    : "connect one of: " + join(candidates) + "  (e.g. `- " + candidates.front() + " -> " + stages[si].decl->name + "." + p.name + "`)");
       }
     }

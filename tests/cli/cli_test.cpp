@@ -1,0 +1,214 @@
+// The dichflow command line, run as a real process: exit codes, messages, signals.
+#include <gtest/gtest.h>
+
+#include <fcntl.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <thread>
+
+namespace fs = std::filesystem;
+
+namespace {
+
+const std::string kDichflow = std::string(DICHFLOW_BINARY_DIR) + "/bin/dichflow";
+
+struct Proc {
+  pid_t pid = -1;
+  int out = -1, err = -1;
+};
+
+Proc spawn(const std::vector<std::string>& args, const std::map<std::string, std::string>& env = {}) {
+  int o[2], e[2];
+  if (pipe(o) != 0 || pipe(e) != 0) throw std::runtime_error("pipe");
+  Proc p;
+  p.pid = fork();
+  if (p.pid == 0) {
+    dup2(o[1], 1);
+    dup2(e[1], 2);
+    close(o[0]); close(e[0]); close(o[1]); close(e[1]);
+    for (auto& [k, v] : env) setenv(k.c_str(), v.c_str(), 1);
+    std::vector<char*> argv;
+    argv.push_back(const_cast<char*>(kDichflow.c_str()));
+    for (auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+    argv.push_back(nullptr);
+    execv(kDichflow.c_str(), argv.data());
+    _exit(127);
+  }
+  close(o[1]);
+  close(e[1]);
+  p.out = o[0];
+  p.err = e[0];
+  return p;
+}
+
+std::string drain(int fd) {
+  std::string s;
+  char buf[4096];
+  ssize_t n;
+  while ((n = read(fd, buf, sizeof buf)) > 0) s.append(buf, static_cast<std::size_t>(n));
+  close(fd);
+  return s;
+}
+
+struct Result {
+  int rc = -1;
+  std::string out, err;
+};
+
+Result finish(Proc p) {
+  Result r;
+  std::thread t([&] { r.err = drain(p.err); });
+  r.out = drain(p.out);
+  t.join();
+  int status = 0;
+  waitpid(p.pid, &status, 0);
+  r.rc = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  return r;
+}
+
+Result run(const std::vector<std::string>& args, const std::map<std::string, std::string>& env = {}) { return finish(spawn(args, env)); }
+
+class Cli : public ::testing::Test {
+ protected:
+  fs::path dir = fs::temp_directory_path() / ("dichflow_cli_" + std::to_string(::getpid()));
+  void SetUp() override { fs::create_directories(dir); }
+  void TearDown() override { fs::remove_all(dir); }
+  std::string write(const std::string& name, const std::string& text) {
+    std::ofstream(dir / name) << text;
+    return (dir / name).string();
+  }
+};
+
+const char* kGood = "variables:\n  n: 5\nstages:\n  c: {type: test.counter, params: {count: \"${n}\"}}\n"
+                    "  p: {type: test.print}\nconnections: [c.value -> p.in]\n";
+
+TEST_F(Cli, HelpAndVersion) {
+  auto h = run({"--help"});
+  EXPECT_EQ(h.rc, 0);
+  EXPECT_NE(h.out.find("Exit codes"), std::string::npos) << h.out;
+  for (auto sub : {"run", "check", "expand", "dot", "plugins", "inspect"}) EXPECT_NE(h.out.find(sub), std::string::npos) << sub;
+  auto rh = run({"run", "--help"});
+  EXPECT_EQ(rh.rc, 0);
+  EXPECT_NE(rh.out.find("--set"), std::string::npos);
+  EXPECT_NE(rh.out.find("--stats"), std::string::npos);
+}
+
+TEST_F(Cli, RunPrintsAndSetOverridesVariables) {
+  auto g = write("g.yaml", kGood);
+  auto r = run({"run", g, "--set", "n=3"});
+  EXPECT_EQ(r.rc, 0) << r.err;
+  EXPECT_EQ(r.out, "frame=0 value=0\nframe=1 value=1\nframe=2 value=2\n");
+  auto s = run({"run", g, "--set", "c.start=10", "--stats"});
+  EXPECT_EQ(s.rc, 0) << s.err;
+  EXPECT_NE(s.out.find("frame=4 value=14"), std::string::npos) << s.out;
+  EXPECT_NE(s.err.find("end-to-end latency"), std::string::npos) << s.err;
+}
+
+TEST_F(Cli, CheckReportsAllErrorsWithLocationsAndExit2) {
+  auto g = write("bad.yaml", "stages:\n  c: {type: test.countr}\n  p: {type: test.print, parms: {}}\nconections: []\n");
+  auto r = run({"check", g});
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_NE(r.err.find(g + ":2:13: error: unknown stage type 'test.countr'"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find(g + ":3:25: error: unknown key 'parms'"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find(g + ":4:1: error: unknown key 'conections'"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find(g + ":3:3: error: required input p.in (any) is not connected"), std::string::npos) << r.err;
+  EXPECT_LT(r.err.find(":2:13:"), r.err.find(":4:1:")) << "diagnostics are listed in file order";
+  EXPECT_NE(r.err.find("4 error(s) in " + g), std::string::npos) << r.err;
+  auto ok = run({"check", write("g.yaml", kGood)});
+  EXPECT_EQ(ok.rc, 0) << ok.err;
+}
+
+TEST_F(Cli, ExpandAndDot) {
+  auto g = write("g.yaml", kGood);
+  auto e = run({"expand", g, "--set", "n=7"});
+  EXPECT_EQ(e.rc, 0) << e.err;
+  EXPECT_NE(e.out.find("count: 7"), std::string::npos) << e.out;
+  EXPECT_NE(e.out.find("period: 0  # default"), std::string::npos) << e.out;
+  auto d = run({"dot", g});
+  EXPECT_EQ(d.rc, 0);
+  EXPECT_NE(d.out.find("digraph"), std::string::npos);
+  EXPECT_NE(d.out.find("\"c\":o_value -> \"p\":i_in"), std::string::npos) << d.out;
+}
+
+TEST_F(Cli, PluginsAndInspect) {
+  auto p = run({"plugins"});
+  EXPECT_EQ(p.rc, 0) << p.err;
+  EXPECT_NE(p.out.find("testing 1.0.0"), std::string::npos) << p.out;
+  EXPECT_NE(p.out.find("stage     test.counter"), std::string::npos) << p.out;
+  auto i = run({"inspect", "test.counter"});
+  EXPECT_EQ(i.rc, 0);
+  EXPECT_NE(i.out.find("value : dichflow.Scalar"), std::string::npos) << i.out;
+  auto j = run({"inspect", "test.counter", "--json"});
+  EXPECT_EQ(j.rc, 0);
+  EXPECT_NE(j.out.find("\"type\": \"test.counter\""), std::string::npos) << j.out;
+  auto u = run({"inspect", "test.countr"});
+  EXPECT_EQ(u.rc, 3);
+  EXPECT_NE(u.err.find("did you mean 'test.counter'"), std::string::npos) << u.err;
+}
+
+TEST_F(Cli, BrokenPluginInPathIsReportedNeverSkippedSilently) {
+  const std::string broken = std::string(DICHFLOW_BINARY_DIR) + "/tests/broken_plugins/abi_mismatch";
+  auto p = run({"plugins", "--plugin-path", broken});
+  EXPECT_EQ(p.rc, 3);
+  EXPECT_NE(p.err.find("dichflow_abi_mismatch.so: version mismatch"), std::string::npos) << p.err;
+  auto env = run({"plugins"}, {{"DICHFLOW_PLUGIN_PATH", std::string(DICHFLOW_BINARY_DIR) + "/tests/broken_plugins/undefined_symbol"}});
+  EXPECT_EQ(env.rc, 3);
+  EXPECT_NE(env.err.find("vanished::helper(int)"), std::string::npos) << env.err;
+  auto r = run({"run", write("g.yaml", kGood), "--plugin-path", broken});
+  EXPECT_EQ(r.rc, 0) << "an unrelated broken plugin warns but does not block the run";
+  EXPECT_NE(r.err.find("warning: plugin"), std::string::npos) << r.err;
+}
+
+TEST_F(Cli, FailingStageExits1WithRootCause) {
+  auto g = write("f.yaml", "stages:\n  c: {type: test.counter, params: {count: 100}}\n  f: {type: test.fail, params: {at: 4}}\n"
+                           "  p: {type: test.print}\nconnections: [c.value -> f.value, f.value -> p.in]\n");
+  auto r = run({"run", g});
+  EXPECT_EQ(r.rc, 1);
+  EXPECT_NE(r.err.find("error: stage 'f' (test.fail) failed at frame 4: deliberate failure at frame 4"), std::string::npos) << r.err;
+}
+
+TEST_F(Cli, SigintStopsCleanlyAndExits130) {
+  // A source blocked like a camera, and a sink whose stop() prints: Ctrl-C must stop the source, drain, stop
+  // every stage, and exit promptly.
+  auto g = write("b.yaml", "stages:\n  s: {type: test.blocking_source, params: {count: 2}}\n  p: {type: test.expect_count, params: {count: 2}}\n"
+                           "connections: [s.value -> p.in]\n");
+  Proc p = spawn({"run", g});
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  auto t0 = std::chrono::steady_clock::now();
+  kill(p.pid, SIGINT);
+  Result r = finish(p);
+  auto dt = std::chrono::steady_clock::now() - t0;
+  EXPECT_EQ(r.rc, 130) << r.err;
+  EXPECT_NE(r.err.find("SIGINT: stopping the graph"), std::string::npos) << r.err;
+  EXPECT_LT(dt, std::chrono::seconds(2));
+}
+
+TEST_F(Cli, SecondSignalExitsAtOnce) {
+  // A stage stuck in process(): the first SIGTERM starts a stop that cannot drain; the second exits now.
+  auto g = write("s.yaml", "stages:\n  c: {type: test.counter, params: {count: 2}}\n  w: {type: test.work, params: {sleep: 20000}}\n"
+                           "  p: {type: test.print}\nconnections: [c.value -> w.value, w.value -> p.in]\n");
+  Proc p = spawn({"run", g, "--drain-timeout", "30"});
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  kill(p.pid, SIGTERM);
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  auto t0 = std::chrono::steady_clock::now();
+  kill(p.pid, SIGTERM);
+  Result r = finish(p);
+  EXPECT_EQ(r.rc, 130) << r.err;
+  EXPECT_NE(r.err.find("second signal: exiting now"), std::string::npos) << r.err;
+  EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::seconds(2));
+}
+
+TEST_F(Cli, UsageErrorsExit2) {
+  EXPECT_EQ(run({"run"}).rc, 2);
+  EXPECT_EQ(run({"run", (dir / "missing.yaml").string()}).rc, 2);
+  EXPECT_EQ(run({"run", write("g.yaml", kGood), "--set", "novalue"}).rc, 2);
+  EXPECT_EQ(run({"frobnicate"}).rc, 2);
+}
+
+}  // namespace
