@@ -1,0 +1,335 @@
+#include <cerrno>
+#include <charconv>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <stdexcept>
+
+#include <fcntl.h>
+#include <sys/mman.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <opencv2/core.hpp>
+#include <zstd.h>
+
+#include "dichflow/record/record.hpp"
+#include "format.hpp"
+
+namespace dichflow::record {
+
+namespace fs = std::filesystem;
+using namespace detail;
+
+namespace {
+
+struct IndexEntry {
+  std::size_t payload_offset = 0;
+  ChunkHeader header;
+};
+
+struct Mapping {
+  const unsigned char* data = nullptr;
+  std::size_t size = 0;
+  ~Mapping() {
+    if (data != nullptr) ::munmap(const_cast<unsigned char*>(data), size);
+  }
+};
+
+std::vector<std::string> split_fields(const std::string& line) {
+  std::vector<std::string> fields;
+  std::size_t start = 0;
+  while (true) {
+    const std::size_t comma = line.find(',', start);
+    if (comma == std::string::npos) {
+      fields.push_back(line.substr(start));
+      break;
+    }
+    fields.push_back(line.substr(start, comma - start));
+    start = comma + 1;
+  }
+  return fields;
+}
+
+bool parse_double(const std::string& text, double& out) {
+  if (text.empty() || text == "nan" || text == "NaN") {
+    out = kUnknown;
+    return true;
+  }
+  const char* end = text.data() + text.size();
+  const auto result = std::from_chars(text.data(), end, out);
+  return result.ec == std::errc() && result.ptr == end;
+}
+
+bool parse_int64(const std::string& text, std::int64_t& out) {
+  const char* end = text.data() + text.size();
+  const auto result = std::from_chars(text.data(), end, out);
+  return !text.empty() && result.ec == std::errc() && result.ptr == end;
+}
+
+ZSTD_DCtx* thread_dctx() {
+  // One decompression context per thread: frame() stays lock-free and allocation-free.
+  struct Holder {
+    ZSTD_DCtx* ctx = ZSTD_createDCtx();
+    ~Holder() { ZSTD_freeDCtx(ctx); }
+  };
+  thread_local Holder holder;
+  return holder.ctx;
+}
+
+}  // namespace
+
+struct Reader::Impl {
+  std::string dir;
+  OpenOptions options;
+  Metadata meta;
+  std::vector<std::string> extra_columns;
+  std::vector<std::string> warnings;
+  std::vector<FrameRow> rows;
+  std::vector<IndexEntry> index;
+  Mapping map;
+
+  // A problem the record survives; strict mode makes it fatal.
+  void warn(ErrorKind kind, const std::string& message) {
+    if (options.strict) throw RecordError(kind, message);
+    warnings.push_back(message);
+  }
+
+  // Returns true when the scan stopped at a damaged chunk.
+  bool scan_chunks(const std::string& path) {
+    std::size_t offset = 0;
+    while (offset < map.size) {
+      const std::string where = path + ": chunk " + std::to_string(index.size()) + " at byte " + std::to_string(offset);
+      const std::string keep = "; the record is readable up to frame index " +
+                               (index.empty() ? std::string("(none)") : std::to_string(index.size() - 1));
+      if (map.size - offset < kChunkHeaderSize) {
+        warn(ErrorKind::CorruptFrame, where + " is truncated (header cut short, " +
+                                          std::to_string(map.size - offset) + " bytes)" + keep);
+        return true;
+      }
+      ChunkHeader h;
+      if (!decode_header(map.data + offset, h)) {
+        warn(ErrorKind::CorruptFrame, where + " is corrupt (bad magic or header CRC)" + keep);
+        return true;
+      }
+      const std::uint64_t expected_raw = static_cast<std::uint64_t>(h.width) * h.height *
+                                         CV_ELEM_SIZE(static_cast<int>(h.cv_type));
+      if ((h.codec != kCodecRaw && h.codec != kCodecZstd) || h.raw_size != expected_raw ||
+          (h.codec == kCodecRaw && h.payload_size != h.raw_size)) {
+        warn(ErrorKind::CorruptFrame, where + " is corrupt (inconsistent codec/size fields)" + keep);
+        return true;
+      }
+      const std::size_t payload_offset = offset + kChunkHeaderSize;
+      if (h.payload_size > map.size - payload_offset) {
+        warn(ErrorKind::CorruptFrame, where + " is truncated (payload has " +
+                                          std::to_string(map.size - payload_offset) + " of " +
+                                          std::to_string(h.payload_size) + " bytes)" + keep);
+        return true;
+      }
+      index.push_back({payload_offset, h});
+      offset = payload_offset + h.payload_size;
+    }
+    // A power cut can leave a well-formed tail with garbage pixels; checking only the last payload is cheap
+    // and catches it without reading the whole file at open.
+    if (!index.empty()) {
+      const IndexEntry& last = index.back();
+      if (crc32(map.data + last.payload_offset, last.header.payload_size) != last.header.payload_crc) {
+        index.pop_back();
+        warn(ErrorKind::CorruptFrame, path + ": last chunk (frame index " + std::to_string(index.size()) +
+                                          ") fails its CRC; dropped");
+        return true;
+      }
+    }
+    return false;
+  }
+
+  void parse_table(const std::string& path) {
+    std::ifstream in(path, std::ios::binary);
+    if (!in) throw RecordError(ErrorKind::Io, "cannot read " + path);
+    std::stringstream buffer;
+    buffer << in.rdbuf();
+    const std::string text = buffer.str();
+    if (text.empty()) throw RecordError(ErrorKind::TruncatedTable, path + " is empty (no header line)");
+    std::size_t pos = text.find('\n');
+    if (pos == std::string::npos) throw RecordError(ErrorKind::TruncatedTable, path + ": header line is cut short");
+    std::string header_line = text.substr(0, pos);
+    if (!header_line.empty() && header_line.back() == '\r') header_line.pop_back();
+    const auto header = split_fields(header_line);
+    if (header.size() < kStandardColumnCount) {
+      throw RecordError(ErrorKind::BadTable, path + ": header has " + std::to_string(header.size()) +
+                                                 " columns, expected at least the " +
+                                                 std::to_string(kStandardColumnCount) + " standard ones");
+    }
+    for (std::size_t i = 0; i < kStandardColumnCount; ++i) {
+      if (header[i] != kStandardColumns[i]) {
+        throw RecordError(ErrorKind::BadTable, path + ": header column " + std::to_string(i + 1) + " is '" +
+                                                   header[i] + "', expected '" + kStandardColumns[i] + "'");
+      }
+    }
+    extra_columns.assign(header.begin() + kStandardColumnCount, header.end());
+
+    std::size_t line_no = 1;
+    std::size_t start = pos + 1;
+    while (start < text.size()) {
+      ++line_no;
+      const std::size_t end = text.find('\n', start);
+      if (end == std::string::npos) {
+        // Only a crash leaves a row without its newline: drop it.
+        warn(ErrorKind::TruncatedTable, path + ": last line " + std::to_string(line_no) +
+                                            " is cut short (no newline); dropped");
+        break;
+      }
+      std::string line = text.substr(start, end - start);
+      start = end + 1;
+      if (!line.empty() && line.back() == '\r') line.pop_back();
+      const auto fields = split_fields(line);
+      const std::string where = path + " line " + std::to_string(line_no);
+      if (fields.size() != header.size()) {
+        throw RecordError(ErrorKind::TruncatedTable, where + " has " + std::to_string(fields.size()) +
+                                                         " fields, the header has " + std::to_string(header.size()));
+      }
+      FrameRow row;
+      if (!parse_int64(fields[0], row.frame_number)) {
+        throw RecordError(ErrorKind::BadTable, where + ": frame_number '" + fields[0] + "' is not an integer");
+      }
+      double* targets[] = {&row.timestamp, &row.v, &row.omega, &row.odom_x, &row.odom_y, &row.odom_theta};
+      for (std::size_t i = 0; i < 6; ++i) {
+        if (!parse_double(fields[i + 1], *targets[i])) {
+          throw RecordError(ErrorKind::BadTable, where + ": " + kStandardColumns[i + 1] + " '" + fields[i + 1] +
+                                                     "' is not a number");
+        }
+      }
+      for (std::size_t i = 0; i < extra_columns.size(); ++i) {
+        row.extra[extra_columns[i]] = fields[kStandardColumnCount + i];
+      }
+      rows.push_back(std::move(row));
+    }
+  }
+};
+
+Reader::Reader(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+Reader::Reader(Reader&&) noexcept = default;
+Reader& Reader::operator=(Reader&&) noexcept = default;
+Reader::~Reader() = default;
+
+Reader Reader::open(const std::string& dir, const OpenOptions& options) {
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec)) {
+    throw RecordError(ErrorKind::MissingFile, "record '" + dir + "' does not exist or is not a directory");
+  }
+  auto impl = std::make_unique<Impl>();
+  Impl& s = *impl;
+  s.dir = dir;
+  s.options = options;
+  s.meta = read_metadata_file(dir);
+  const std::string bin_path = join_path(dir, kFramesFile);
+  const std::string csv_path = join_path(dir, kTableFile);
+  for (const std::string& p : {bin_path, csv_path}) {
+    if (!fs::exists(p, ec)) {
+      throw RecordError(ErrorKind::MissingFile, "record '" + dir + "': " + fs::path(p).filename().string() + " is missing");
+    }
+  }
+
+  const int fd = ::open(bin_path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) throw_errno("cannot open " + bin_path);
+  struct stat st{};
+  if (::fstat(fd, &st) != 0) {
+    ::close(fd);
+    throw_errno("cannot stat " + bin_path);
+  }
+  if (st.st_size > 0) {
+    void* p = ::mmap(nullptr, static_cast<std::size_t>(st.st_size), PROT_READ, MAP_PRIVATE, fd, 0);
+    if (p == MAP_FAILED) {
+      ::close(fd);
+      throw_errno("cannot map " + bin_path);
+    }
+    s.map.data = static_cast<const unsigned char*>(p);
+    s.map.size = static_cast<std::size_t>(st.st_size);
+  }
+  ::close(fd);  // the mapping stays valid
+
+  const bool damaged = s.scan_chunks(bin_path);
+  s.parse_table(csv_path);
+
+  const std::size_t nb = s.index.size();
+  const std::size_t nr = s.rows.size();
+  if (nb == nr + 1) {
+    // The writer puts the chunk before its row, so a crash in between leaves exactly this.
+    s.index.pop_back();
+    s.warn(ErrorKind::CountMismatch, "frames.bin holds one frame more than frames.csv (writer interrupted "
+                                     "between the two); the extra frame is ignored");
+  } else if (damaged && nr > nb) {
+    s.rows.resize(nb);
+    s.warn(ErrorKind::CountMismatch, "frames.csv rows from index " + std::to_string(nb) +
+                                         " on are ignored: their frames are damaged");
+  } else if (nb != nr) {
+    throw RecordError(ErrorKind::CountMismatch, "record '" + dir + "': frame count mismatch: frames.bin holds " +
+                                                    std::to_string(nb) + " complete frames but frames.csv has " +
+                                                    std::to_string(nr) + " rows");
+  }
+  for (std::size_t i = 0; i < s.index.size(); ++i) {
+    const ChunkHeader& h = s.index[i].header;
+    if (h.frame_number != s.rows[i].frame_number) {
+      throw RecordError(ErrorKind::CountMismatch, "record '" + dir + "': index " + std::to_string(i) +
+                                                      ": frames.csv says frame_number " +
+                                                      std::to_string(s.rows[i].frame_number) + ", frames.bin says " +
+                                                      std::to_string(h.frame_number));
+    }
+    if (s.meta.width > 0 && (static_cast<int>(h.width) != s.meta.width || static_cast<int>(h.height) != s.meta.height)) {
+      throw RecordError(ErrorKind::BadMetadata, "record '" + dir + "': frame index " + std::to_string(i) + " is " +
+                                                    std::to_string(h.width) + "x" + std::to_string(h.height) +
+                                                    " but record.yaml says " + std::to_string(s.meta.width) + "x" +
+                                                    std::to_string(s.meta.height));
+    }
+  }
+  return Reader(std::move(impl));
+}
+
+std::size_t Reader::size() const { return impl_->index.size(); }
+const Metadata& Reader::metadata() const { return impl_->meta; }
+const std::vector<std::string>& Reader::extra_columns() const { return impl_->extra_columns; }
+const std::vector<std::string>& Reader::warnings() const { return impl_->warnings; }
+const std::string& Reader::directory() const { return impl_->dir; }
+
+const FrameRow& Reader::row(std::size_t index) const {
+  if (index >= impl_->rows.size()) {
+    throw std::out_of_range("Reader::row(" + std::to_string(index) + "): record has " +
+                            std::to_string(impl_->rows.size()) + " frames");
+  }
+  return impl_->rows[index];
+}
+
+cv::Mat Reader::frame(std::size_t index) const {
+  cv::Mat out;
+  frame(index, out);
+  return out;
+}
+
+void Reader::frame(std::size_t index, cv::Mat& out) const {
+  const Impl& s = *impl_;
+  if (index >= s.index.size()) {
+    throw std::out_of_range("Reader::frame(" + std::to_string(index) + "): record has " +
+                            std::to_string(s.index.size()) + " frames");
+  }
+  const IndexEntry& e = s.index[index];
+  const ChunkHeader& h = e.header;
+  const unsigned char* payload = s.map.data + e.payload_offset;
+  const std::string where = s.dir + ": frame index " + std::to_string(index);
+  if (s.options.verify_crc && crc32(payload, h.payload_size) != h.payload_crc) {
+    throw RecordError(ErrorKind::CorruptFrame, where + " fails its CRC check (frames.bin damaged)");
+  }
+  out.create(static_cast<int>(h.height), static_cast<int>(h.width), static_cast<int>(h.cv_type));
+  if (!out.isContinuous()) out = cv::Mat(static_cast<int>(h.height), static_cast<int>(h.width), static_cast<int>(h.cv_type));
+  if (h.codec == kCodecRaw) {
+    std::memcpy(out.data, payload, h.raw_size);
+    return;
+  }
+  const std::size_t n = ZSTD_decompressDCtx(thread_dctx(), out.data, h.raw_size, payload, h.payload_size);
+  if (ZSTD_isError(n) || n != h.raw_size) {
+    throw RecordError(ErrorKind::CorruptFrame, where + " does not decompress: " +
+                                                   (ZSTD_isError(n) ? ZSTD_getErrorName(n) : "wrong size"));
+  }
+}
+
+}  // namespace dichflow::record
