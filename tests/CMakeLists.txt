@@ -14,3 +14,17 @@ add_dependencies(cli_tests dichflow dichflow_plugin_testing broken_abi_mismatch 
 add_test(NAME install_and_out_of_tree_plugin
   COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/install/install_and_build_example.sh" "${CMAKE_BINARY_DIR}" "${PROJECT_SOURCE_DIR}")
 set_tests_properties(install_and_out_of_tree_plugin PROPERTIES TIMEOUT 600 LABELS install RUN_SERIAL TRUE)
+
+# libFuzzer (clang) on the graph loader: a short bounded run here; scripts/fuzz-graph-loader.sh for a long one.
+find_program(CLANGXX_FOR_FUZZ clang++)
+if(CLANGXX_FOR_FUZZ)
+  add_test(NAME fuzz_graph_loader_short
+    COMMAND bash "${PROJECT_SOURCE_DIR}/scripts/fuzz-graph-loader.sh" 30 "${CMAKE_BINARY_DIR}/fuzz")
+  set_tests_properties(fuzz_graph_loader_short PROPERTIES TIMEOUT 900 LABELS fuzz)
+endif()
+
+if(DICHFLOW_BUILD_BENCHMARKS)
+  add_executable(engine_bench bench/engine_bench.cpp)
+  target_link_libraries(engine_bench PRIVATE dichflow_core)
+  add_dependencies(engine_bench dichflow_plugin_testing)
+endif()

@@ -33,6 +33,14 @@ struct Variable {
   std::string value;
   bool defined = false;  // has a default or was set
   SourceLocation where;
+  // Where a relative path in the value is relative to: the directory of the file that wrote the value, or
+  // the current directory for --set. A path parameter that starts with ${var} takes this base.
+  fs::path base_dir;
+};
+
+struct GivenValue {
+  std::string value;
+  fs::path base_dir;
 };
 
 struct Interface {
@@ -50,9 +58,9 @@ class Parser {
     GraphDecl g;
     g.file = file;
     g.base_dir = base_dir;
-    std::map<std::string, std::string> var_overrides;
+    std::map<std::string, GivenValue> var_overrides;
     for (auto& o : overrides_)
-      if (o.key.find('.') == std::string::npos) var_overrides[o.key] = o.value;
+      if (o.key.find('.') == std::string::npos) var_overrides[o.key] = {o.value, fs::current_path()};
     parse_document(root, file, base_dir, "", var_overrides, g, /*top=*/true, nullptr);
     apply_stage_overrides(g);
     return g;
@@ -106,7 +114,13 @@ class Parser {
   }
 
   // ${name}, ${name:-default}, ${env:NAME}, ${env:NAME:-default}; "$$" is a literal '$'.
-  std::string substitute(const std::string& text, const std::map<std::string, Variable>& vars, const SourceLocation& where) {
+  std::string substitute(const std::string& text, const std::map<std::string, Variable>& vars, const SourceLocation& where,
+                         fs::path* base_out = nullptr) {
+    if (base_out && text.rfind("${", 0) == 0) {
+      const auto close = text.find_first_of(":}", 2);
+      auto it = close == std::string::npos ? vars.end() : vars.find(text.substr(2, close - 2));
+      if (it != vars.end() && it->second.defined && !it->second.base_dir.empty()) *base_out = it->second.base_dir;
+    }
     std::string out;
     for (std::size_t i = 0; i < text.size(); ++i) {
       if (text[i] != '$') { out += text[i]; continue; }
@@ -153,7 +167,7 @@ class Parser {
     s.where = at(file, n);
     s.base_dir = base;
     const std::size_t errors_before = diags_.error_count();
-    if (auto v = scalar(n, file, what)) s.text = substitute(*v, vars, s.where);
+    if (auto v = scalar(n, file, what)) s.text = substitute(*v, vars, s.where, &s.base_dir);
     s.invalid = diags_.error_count() != errors_before;
     return s;
   }
@@ -168,7 +182,7 @@ class Parser {
   }
 
   void parse_document(const YAML::Node& root, const std::string& file, const fs::path& base, const std::string& prefix,
-                      const std::map<std::string, std::string>& given, GraphDecl& g, bool top, Interface* iface) {
+                      const std::map<std::string, GivenValue>& given, GraphDecl& g, bool top, Interface* iface) {
     if (!root.IsDefined() || root.IsNull()) {
       diags_.error({file, 1, 1}, "the graph file is empty", "a graph has at least `stages:`; see docs/graph-format.md");
       return;
@@ -198,6 +212,7 @@ class Parser {
       for_each_key(sections["variables"], file, "variables", {}, [&](const std::string& key, const YAML::Node& k, const YAML::Node& v) {
         Variable var;
         var.where = at(file, k);
+        var.base_dir = base;
         if (v.IsMap()) {
           for_each_key(v, file, "variable '" + key + "'", {"default", "doc"}, [&](const std::string& vk, const YAML::Node&, const YAML::Node& vv) {
             if (vk == "default") {
@@ -225,12 +240,13 @@ class Parser {
         }
         continue;
       }
-      it->second.value = v;
+      it->second.value = v.value;
+      it->second.base_dir = v.base_dir;
       it->second.defined = true;
     }
     // Variable defaults may refer to the environment or to earlier variables.
     for (auto& [k, v] : vars)
-      if (v.defined) v.value = substitute(v.value, vars, v.where);
+      if (v.defined) v.value = substitute(v.value, vars, v.where, &v.base_dir);
     if (top)
       for (auto& [k, v] : vars) g.variables[k] = v.defined ? v.value : std::string("<unset>");
 
@@ -373,7 +389,7 @@ class Parser {
                      const std::map<std::string, Variable>& vars, GraphDecl& g) {
     std::string inc_file, alias;
     SourceLocation file_where = at(file, entry), alias_where = at(file, entry);
-    std::map<std::string, std::string> with;
+    std::map<std::string, GivenValue> with;
     if (entry.IsScalar()) {
       inc_file = substitute(entry.Scalar(), vars, file_where);
     } else {
@@ -382,7 +398,8 @@ class Parser {
         else if (k == "as") { auto s = scalar_decl(v, file, base, vars, "include alias"); alias = s.text; alias_where = s.where; }
         else if (k == "with")
           for_each_key(v, file, "with", {}, [&](const std::string& wk, const YAML::Node&, const YAML::Node& wv) {
-            with[wk] = scalar_decl(wv, file, base, vars, "with." + wk).text;
+            auto sd = scalar_decl(wv, file, base, vars, "with." + wk);
+            with[wk] = {sd.text, sd.base_dir};
           });
       });
     }

@@ -168,7 +168,9 @@ std::map<std::string, ResolvedParam> resolve_params(const std::vector<ParamSpec>
   std::map<std::string, ResolvedParam> out;
   std::vector<std::string> names;
   for (auto& p : specs) names.push_back(p.name);
-  for (auto& [key, value] : given) {
+  for (auto& kv : given) {
+    const std::string& key = kv.first;
+    const ScalarDecl& value = kv.second;
     auto it = std::find_if(specs.begin(), specs.end(), [&](auto& p) { return p.name == key; });
     if (it == specs.end()) {
       auto near = nearest_names(key, names);

@@ -243,4 +243,17 @@ TEST_F(Includes, PathParametersAreRelativeToTheirFile) {
   EXPECT_NE(yaml.find((dir / "sub" / "golden.txt").string()), std::string::npos) << yaml;
 }
 
+TEST_F(Includes, PathsFromCommandLineVariablesAreRelativeToTheCurrentDirectory) {
+  fs::create_directories(dir / "sub");
+  write("sub/part.yaml", "variables:\n  out:\nstages:\n  g: {type: test.golden, params: {file: \"${out}\"}}\ninputs:\n  in: g.in\n");
+  write("main.yaml", "variables:\n  out: default.txt\ninclude: [{file: sub/part.yaml, as: part, with: {out: \"${out}\"}}]\n"
+                     "stages:\n  c: {type: test.counter}\nconnections: [c.value -> part.in]\n");
+  Engine e;
+  // A default written in main.yaml is relative to main.yaml's directory, even when used inside sub/.
+  EXPECT_NE(e.load_file(dir / "main.yaml").expanded_yaml().find((dir / "default.txt").string()), std::string::npos);
+  // A value given with --set is relative to the current directory.
+  std::string yaml = e.load_file(dir / "main.yaml", {{"out", "mine.txt"}}).expanded_yaml();
+  EXPECT_NE(yaml.find((fs::current_path() / "mine.txt").string()), std::string::npos) << yaml;
+}
+
 }  // namespace
