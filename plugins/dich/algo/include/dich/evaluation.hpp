@@ -1,0 +1,75 @@
+// Offline evaluation of pairing against frame-range ground truth (e.g. /work/shared/data/corridor), reusable
+// by tests, benchmarks and docs.
+//
+// Unit mapping: a repeat camera frame q is estimated by the repeat J whose frame span (first, last] contains
+// it (the first frame of a stream has no J: it counts as not estimated). Its paired teach J_i is turned back
+// into a teach camera frame by aligning the spans: first_i + round((q - first) * (last_i - first_i) /
+// (last - first)); with tau = 1 that is simply J_i's last frame. A frame is correct when that teach frame lies
+// in its ground-truth range; the fraction is over ALL ground-truth frames (not-estimated ones count as wrong).
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "dich/localizer.hpp"
+#include "dich/params.hpp"
+#include "dich/teach_memory.hpp"
+
+namespace dich {
+
+/// Frames of a folder (*.jpg, *.jpeg, *.png, sorted by name) as a FrameSequence; frame_number = position,
+/// stamp = position / fps. Identity = folder path + names + sizes + modification times.
+class ImageFolderSequence : public FrameSequence {
+ public:
+  explicit ImageFolderSequence(const std::string& folder, double fps = 1.0);
+  size_t size() const override { return files_.size(); }
+  cv::Mat frame(size_t i) const override;
+  std::uint64_t frame_number(size_t i) const override { return i; }
+  double stamp(size_t i) const override { return static_cast<double>(i) / fps_; }
+  std::string identity() const override { return identity_; }
+  bool concurrent_frames() const override { return true; }
+
+ private:
+  std::vector<std::string> files_;
+  double fps_;
+  std::string identity_;
+};
+
+struct GroundTruthRange {
+  std::uint64_t query_frame = 0;
+  std::uint64_t first_ref_frame = 0;  ///< inclusive
+  std::uint64_t last_ref_frame = 0;   ///< inclusive
+};
+
+/// Reads "query_index,first_ref_index,last_ref_index" lines (a header line is skipped). Throws InputError.
+std::vector<GroundTruthRange> load_ground_truth_csv(const std::string& path);
+
+struct FramePairing {
+  std::uint64_t query_frame = 0;
+  bool estimated = false;
+  std::int64_t ref_frame = -1;
+  bool correct = false;
+  PairingStatus status = PairingStatus::searching;
+};
+
+struct PairingEvaluation {
+  size_t frames = 0;     ///< ground-truth frames
+  size_t estimated = 0;  ///< frames with a pairing
+  size_t correct = 0;
+  double fraction = 0.0;  ///< correct / frames
+  double seconds = 0.0;   ///< wall time of teach memory + localization
+  std::vector<FramePairing> per_frame;
+};
+
+/// Runs DifferenceImageBuilder + Localizer over the repeat sequence against the teach sequence.
+PairingEvaluation evaluate_pairing(const FrameSequence& teach, const FrameSequence& repeat,
+                                   const std::vector<GroundTruthRange>& truth, const DifferenceParams& difference,
+                                   const LocalizerParams& params, const TeachMemoryOptions& memory = {});
+
+/// Baseline: each repeat J paired with argmax_i S(i, j) over the whole teach record (no sequence).
+PairingEvaluation evaluate_single_image(const FrameSequence& teach, const FrameSequence& repeat,
+                                        const std::vector<GroundTruthRange>& truth,
+                                        const DifferenceParams& difference, const LocalizerParams& params);
+
+}  // namespace dich

@@ -1,0 +1,138 @@
+// Image pairing (thesis section 3.2.3, Eq. 3.9-3.14): similarity map over a teach window x the last w_r
+// repeat images, robust trend fit, lambda smoothing, and the initial trend (start of route or global search).
+//
+// Indices: j counts repeat J's pushed since construction/reset (0, 1, ...), i counts teach J's. The trend is
+// p(j) = m*j + b in those units; the paired teach image is round(p(j)) clamped to the record.
+//
+// Trend fit: every repeat column contributes its candidates_per_column strongest local maxima (weight = the
+// column z-score, positive only). Seeded RANSAC draws two candidates from different columns (all pairs are
+// enumerated instead when there are fewer pairs than iterations, which is the same search, exhausted); a
+// hypothesis scores the summed weight of its best inlier per column; the winner is refitted by weighted least
+// squares on its inliers (twice, re-selecting inliers). No consensus (too few inlier columns) = "lost": the
+// previous trend is kept and extrapolated, never reset.
+//
+// Global search (kidnapped robot), coarse to fine: (1) every teach image's 32x24 block-sum descriptor is
+// correlated with each recent repeat image's, allowing small horizontal shifts; (2) lines of the configured
+// slopes ending at every teach position are scored on that coarse map; (3) the best few, after non-maximum
+// suppression, are verified with the full aROI similarity in a narrow band around each line and refitted.
+// Confidence = inlier fraction x how far the winner stands out from the best distinct runner-up, relative to
+// the background similarity; below min_confidence the result is "searching" and the search runs again with
+// the next repeat image.
+#pragma once
+
+#include <cstdint>
+#include <deque>
+#include <memory>
+#include <unordered_map>
+#include <vector>
+
+#include "dich/difference_image.hpp"
+#include "dich/params.hpp"
+#include "dich/similarity.hpp"
+#include "dich/teach_memory.hpp"
+
+namespace dich {
+
+enum class PairingStatus {
+  warming_up,  ///< fewer than min_columns repeat images: the initial trend is used as is.
+  searching,   ///< global search not (yet) confident: no pairing.
+  tracking,    ///< the last fit reached consensus.
+  lost,        ///< the last fit had no consensus: the previous trend is extrapolated.
+};
+
+const char* to_string(PairingStatus s);
+
+struct PairingResult {
+  std::uint64_t repeat_index = 0;      ///< j
+  PairingStatus status = PairingStatus::warming_up;
+  bool localized = false;              ///< a pairing exists (false only while searching)
+  bool lost = false;                   ///< status == lost
+  std::int64_t teach_index = -1;       ///< p(j) rounded and clamped; -1 when !localized
+  TeachImageInfo teach;                ///< frames/stamps of the paired teach J (when localized)
+  double predicted = 0.0;              ///< m*j + b before rounding
+  double m = 1.0, b = 0.0;             ///< smoothed trend (Eq. 3.12-3.13)
+  bool fit_ok = false;                 ///< an immediate trend was fitted this step
+  double m_fit = 0.0, b_fit = 0.0;     ///< immediate trend l_h
+  double confidence = 0.0;             ///< tracking: inlier column fraction; global search: its confidence
+  int columns = 0;                     ///< repeat columns in the map
+  int inlier_columns = 0;              ///< columns with an inlier of the fitted trend
+  std::int64_t window_first = 0;       ///< teach index of similarity[0]
+  std::vector<float> similarity;       ///< S(i, j) for i = window_first ... (current repeat column)
+  size_t arois = 0;                    ///< aROIs of the current repeat J
+  size_t evaluations = 0;              ///< S(i, j) computed this step (the rest came from the cache)
+  bool global_search_ran = false;      ///< a global search ran this step
+};
+
+/// One candidate of the last global search (for inspection and tests).
+struct GlobalCandidate {
+  double coarse_score = 0.0;  ///< mean coarse z-score along the line
+  double end_teach = 0.0;     ///< teach index of the line at the newest repeat image
+  double slope = 0.0;
+  double quality = 0.0;       ///< mean best NCC per aROI along the verified line
+  bool fit_ok = false;
+  double m = 0.0, b = 0.0;    ///< refitted line
+  int inlier_columns = 0;
+};
+
+struct GlobalSearchReport {
+  bool ran = false;
+  bool confident = false;
+  double confidence = 0.0;
+  double background = 0.0;  ///< mean S per aROI over the verified bands
+  std::vector<GlobalCandidate> candidates;  ///< in coarse order; best = index `best`
+  int best = -1;
+};
+
+class PairingTracker {
+ public:
+  /// Throws ParameterError on invalid parameters, InputError if the teach memory is empty or its J size differs
+  /// from what the parameters allow.
+  PairingTracker(std::shared_ptr<const TeachMemory> teach, const AroiParams& aroi, const SimilarityParams& sim,
+                 const PairingParams& pairing);
+
+  /// Adds repeat J'_j (j = number of previous pushes) and returns its pairing. Throws InputError if the J's
+  /// size differs from the teach J's.
+  PairingResult push(const DifferenceImage& repeat);
+
+  /// Forget the repeat stream (trend back to the initial mode).
+  void reset();
+
+  const GlobalSearchReport& last_global_search() const { return report_; }
+  const TeachMemory& teach() const { return *teach_; }
+  /// Features of the newest repeat J (valid after a push).
+  const RepeatFeatures& current_features() const;
+
+ private:
+  struct Entry {
+    std::uint64_t j = 0;
+    RepeatFeatures features;
+    std::vector<float> coarse;
+    std::unordered_map<std::uint32_t, float> s;  // teach index -> S(i, j)
+  };
+  struct Fit {
+    bool ok = false;
+    double m = 0, b = 0;
+    int inlier_columns = 0;
+    double score = 0;
+  };
+
+  size_t ensure(std::int64_t lo, std::int64_t hi, size_t first_entry);  // compute missing S, returns count
+  float s_of(const Entry& e, std::int64_t i) const;
+  Fit fit(std::int64_t lo, std::int64_t hi, size_t first_entry, const std::vector<std::int64_t>* band_lo,
+          const std::vector<std::int64_t>* band_hi, std::uint64_t salt) const;
+  bool global_search(size_t& evaluations);
+  std::pair<std::int64_t, std::int64_t> window_for(double centre) const;
+
+  std::shared_ptr<const TeachMemory> teach_;
+  AroiParams aroi_;
+  SimilarityParams sim_;
+  PairingParams p_;
+  TeachFeatureCache cache_;
+  std::deque<Entry> history_;
+  std::uint64_t next_j_ = 0;
+  bool initialized_ = false;  // a trend exists (start_of_route: always)
+  double m_ = 1.0, b_ = 0.0;
+  GlobalSearchReport report_;
+};
+
+}  // namespace dich

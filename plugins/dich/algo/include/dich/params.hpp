@@ -1,0 +1,199 @@
+// Parameters of the DICH algorithms, one struct per component. Defaults are thesis Table 5.1 where the
+// thesis gives a value, otherwise the choice documented in plugins/dich/README.md.
+//
+// Conventions fixed once for the whole library (tested in tests/):
+//  * Frame <-> J indexing: non-overlapping accumulation. J_k sums the tau thresholded maps of camera frames
+//    tau*k ... tau*k+tau (tau+1 frames, tau consecutive differences). Every J carries its index k and the
+//    first/last camera frame numbers and timestamps. "Teach index"/"repeat index" always count J's.
+//  * Shift sign and unit: positive h = repeat image content lies to the RIGHT of the teach content, in pixels
+//    of the 256-wide J (DifferenceParams::width). Convert camera-pixel values with width/camera_width.
+//  * Teach window: w_t teach images centred on the predicted pairing p(j) = m*j + b, moved inside the record
+//    when it would stick out (truncated only when the record is shorter than w_t).
+//  * Neighbourhood: rows u-beta ... u+l+beta-1 (and the same for columns) around an aROI at (u, v), i.e. the
+//    (l+2*beta)^2 square of Eq. 3.6 without its typo. See BorderMode for how a clipped one is scored.
+#pragma once
+
+#include <cstdint>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace dich {
+
+/// Base of every exception thrown by dich_algo.
+class Error : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+/// A parameter struct failed validate(); the message names the field, the rule and the value.
+class ParameterError : public Error {
+ public:
+  using Error::Error;
+};
+/// Bad input data (wrong image type, size change mid-stream, missing file...).
+class InputError : public Error {
+ public:
+  using Error::Error;
+};
+
+/// How a luminance change is turned into a thresholded map (Eq. 3.1-3.2).
+enum class LogRatioMode {
+  absolute,      ///< |log(c+I_t) - log(c+I_{t-1})| > delta: brightening and darkening both count (2016 code).
+  signed_ratio,  ///< log((c+I_t)/(c+I_{t-1})) > delta: only brightening counts (thesis Eq. 3.1 as written).
+};
+
+/// Where the per-pixel threshold is applied (the thesis leaves it open).
+enum class ThresholdAt {
+  camera_area_sum,  ///< threshold at camera resolution, then area-sum the maps down to J size (no aliasing).
+  j_resolution,     ///< area-downscale the luminance to J size first, then difference and threshold there.
+};
+
+struct DifferenceParams {
+  /// Eq. 3.2 threshold on the log luminance ratio (0.1 = a change of about 10 %).
+  double delta = 0.1;
+  /// Eq. 3.3 number of thresholded maps (consecutive camera-frame differences) summed into one J.
+  int tau = 5;
+  /// n_J: width of J in pixels (the shift unit).
+  int width = 256;
+  /// m_J: height of J in pixels.
+  int height = 192;
+  /// Eq. 3.1 variant: absolute log difference [default] or signed log ratio (thesis).
+  LogRatioMode mode = LogRatioMode::absolute;
+  /// c in log(c + I): keeps the log finite for black pixels (1 = log(1+I) of the 2016 code; 0 = plain log,
+  /// with I = 0 read as 0.5).
+  double log_offset = 1.0;
+  /// Threshold at camera resolution then area-sum down [default], or difference at J resolution.
+  ThresholdAt threshold_at = ThresholdAt::camera_area_sum;
+  /// camera_area_sum only: J gains round(area_levels * changed fraction of the cell) per map; 0 = automatic
+  /// (round(camera pixels per J cell), clamped to 1 ... 255/tau), so J stays small integers that fit 8 bits.
+  int area_levels = 0;
+
+  /// Throws ParameterError naming the first invalid field.
+  void validate() const;
+  /// Canonical "name=value;..." text of every field; part of the teach cache key.
+  std::string describe() const;
+};
+
+struct AroiParams {
+  /// Eq. 3.4 interest point padding alpha; aROI side l = 2*alpha + 1 (12 -> 25).
+  int alpha = 12;
+  /// Keep at most this many aROIs per repeat J, most salient first (0 = no cap, thesis) [30, 2016 code].
+  int max_count = 30;
+  /// Keep only aROIs whose saliency >= cutoff * maximum saliency (0 = every positive one, thesis) [0.02].
+  double cutoff = 0.02;
+
+  int side() const { return 2 * alpha + 1; }
+  void validate() const;
+};
+
+/// How an aROI neighbourhood that sticks out of the teach image is scored.
+enum class BorderMode {
+  /// Pixels outside the teach J read as 0 ("no change seen there"): every aROI is searched over the same
+  /// symmetric (2*beta+1)^2 offsets, so scores near the border are neither one-sided nor biased [default].
+  zero_pad,
+  /// Only offsets whose window lies fully inside the teach J are searched (the search shrinks at borders but
+  /// stays centred on the aROI, unlike the 2016 code's inward clamping which made it one-sided).
+  clip,
+};
+
+struct SimilarityParams {
+  /// Eq. 3.6 neighbourhood padding beta: offsets -beta ... +beta in both directions are searched.
+  int beta = 12;
+  /// Scoring of neighbourhoods that cross the teach image border.
+  BorderMode border = BorderMode::zero_pad;
+  /// Teach feature cache capacity (teach images kept prepared, ~0.8 MB each); 0 = automatic (w_t + 32).
+  int teach_cache_images = 0;
+
+  void validate() const;
+};
+
+/// How the first pairing trend is obtained.
+enum class InitialMode {
+  start_of_route,  ///< start at m = initial_slope, b = initial_intercept (2016 code: 1, 0).
+  global_search,   ///< search the whole teach record (kidnapped robot, thesis section 3.2.3).
+};
+
+struct GlobalSearchParams {
+  /// Repeat images needed before a global search is tried (at most PairingParams::w_r are used).
+  int min_columns = 10;
+  /// Slopes tried by the coarse line search (teach images per repeat image).
+  std::vector<double> slopes = {0.5, 0.75, 1.0, 1.25, 1.5, 2.0, 2.5, 3.0};
+  /// Horizontal tolerance of the coarse descriptor match, in coarse cells (one cell = 8 J pixels).
+  int coarse_shift = 2;
+  /// Number of coarse candidates verified with the full similarity.
+  int candidates = 6;
+  /// Candidates closer than this many teach images are merged (non-maximum suppression).
+  int candidate_separation = 10;
+  /// Extra teach images searched on each side of a candidate line during verification.
+  int margin = 6;
+  /// Accept the search only when confidence >= this; otherwise report "searching" and retry next J.
+  double min_confidence = 0.25;
+
+  void validate() const;
+};
+
+struct PairingParams {
+  /// Eq. 3.9 number of most recent repeat images in the similarity map (current one included).
+  int w_r = 20;
+  /// Eq. 3.10 number of teach images in the similarity map (window centred on the prediction).
+  int w_t = 50;
+  /// Eq. 3.12-3.13 trend update rate: m_j = lambda*m_{j-1} + (1-lambda)*m_fit.
+  double lambda = 0.98;
+  /// RANSAC hypotheses per fit (two points from different repeat columns each).
+  int ransac_iterations = 200;
+  /// A candidate point is an inlier when |i - (m*j + b)| <= this many teach images.
+  double inlier_distance = 2.0;
+  /// RANSAC random seed; each fit reseeds with (seed, repeat index), so results are reproducible.
+  std::uint64_t seed = 0x5eed;
+  /// Smallest accepted trend slope (teach images per repeat image).
+  double slope_min = 0.0;
+  /// Largest accepted trend slope.
+  double slope_max = 3.0;
+  /// Candidate points per repeat column: the strongest local maxima of its similarity column.
+  int candidates_per_column = 3;
+  /// Repeat images needed before the first fit (until then the initial trend is used).
+  int min_columns = 5;
+  /// A fit is a consensus when at least this fraction of columns has an inlier; otherwise "lost".
+  double min_inlier_fraction = 0.5;
+  /// How the first trend is obtained.
+  InitialMode initial = InitialMode::start_of_route;
+  /// start_of_route: initial slope m_0.
+  double initial_slope = 1.0;
+  /// start_of_route: initial intercept b_0 (teach index paired with repeat index 0).
+  double initial_intercept = 0.0;
+  /// global_search settings.
+  GlobalSearchParams global;
+
+  void validate() const;
+};
+
+/// Where the first shift estimate's window is placed (Eq. 3.17 has no previous h for j = 0).
+enum class ShiftStart {
+  around_argmax,  ///< window of +-epsilon around the maximum of the summed likelihood [default].
+  full_range,     ///< whole vector (thesis k_{0,0} = 0, k_{0,n} = n).
+};
+
+struct ShiftParams {
+  /// Eq. 3.15 teach column width w_C in J pixels.
+  int w_c = 16;
+  /// Eq. 3.16 number of most recent pair likelihood vectors summed (current one included).
+  int w_r = 20;
+  /// Eq. 3.17 half width epsilon of the weighted-mean window around round(h_{j-1}), in J pixels.
+  int epsilon = 24;
+  /// Window of the very first estimate.
+  ShiftStart start = ShiftStart::around_argmax;
+
+  void validate() const;
+};
+
+/// Everything the repeat-side localizer needs (difference parameters belong to the teach memory).
+struct LocalizerParams {
+  AroiParams aroi;
+  SimilarityParams similarity;
+  PairingParams pairing;
+  ShiftParams shift;
+
+  void validate() const;
+};
+
+}  // namespace dich

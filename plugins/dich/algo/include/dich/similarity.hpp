@@ -1,0 +1,109 @@
+// Difference image similarity (thesis section 3.2.2, Eq. 3.5-3.8) with normalized cross-correlation
+// (appendix B.3). NCC here is the Pearson correlation of the two windows,
+//   ncc = sum((T - mean T)(I - mean I)) / (||T - mean T|| * ||I - mean I||)  in [-1, 1],
+// which is Eq. B.18/B.22 with the window size factor that the thesis' std() normalisation leaves in; a window
+// (or template) of zero variance has NCC 0 by definition.
+//
+// Why it is fast: J is small integer counts and mostly zero. A repeat aROI is kept as a sparse list of its
+// non-zero pixels, so the cross term costs (non-zeros x offsets) instead of (l^2 x offsets), computed with
+// SIMD rows of offsets; teach rows that are empty across a neighbourhood are skipped; the teach side's window
+// sums and inverse norms for every window position come from integral images once per teach image
+// (TeachFeatures) and are shared by every aROI and every repeat image.
+#pragma once
+
+#include <cstdint>
+#include <list>
+#include <memory>
+#include <mutex>
+#include <unordered_map>
+#include <vector>
+
+#include <opencv2/core/mat.hpp>
+
+#include "dich/aroi.hpp"
+#include "dich/params.hpp"
+
+namespace dich {
+
+class TeachMemory;
+
+/// One non-zero pixel of an aROI template, relative to the aROI's top-left corner.
+struct SparsePixel {
+  std::uint16_t row = 0;
+  std::uint16_t col = 0;
+  float value = 0.0f;
+};
+
+/// The aROIs of one repeat J' with their sparse templates (Eq. 3.5 rho ranges).
+struct RepeatFeatures {
+  struct Template {
+    Aroi roi;
+    std::uint32_t first_row = 0;  ///< index into row_start of this template's l+1 row offsets
+    double sum = 0.0;             ///< sum of T
+    double mean = 0.0;            ///< mean of T over l^2 pixels
+    double inv_norm = 0.0;        ///< 1 / ||T - mean T||; 0 for a flat template (its score is 0)
+  };
+  int rows = 0, cols = 0;  ///< size of J'
+  std::vector<Template> templates;
+  std::vector<SparsePixel> pixels;        ///< all templates' non-zero pixels, row-major per template
+  std::vector<std::uint32_t> row_start;   ///< per template: l+1 offsets into pixels, one per template row
+};
+
+/// Selects the aROIs of J' (Algorithm 1) and prepares their sparse templates.
+RepeatFeatures make_repeat_features(const cv::Mat& J, const AroiParams& params);
+
+/// One teach J prepared for aROI matching with side l and padding beta: zero-padded float copy, per-row
+/// non-zero prefix counts (for skipping empty rows), and for every l x l window of the padded image its sum
+/// and inverse norm (Eq. B.10-B.17 via integral images). About 0.8 MB for 256x192, l = 25, beta = 12.
+class TeachFeatures {
+ public:
+  TeachFeatures(const cv::Mat& J, int l, int beta);
+
+  int l() const { return l_; }
+  int beta() const { return beta_; }
+  int rows() const { return rows_; }
+  int cols() const { return cols_; }
+  size_t bytes() const;
+
+  // Layout (public for the kernels; treat as read-only).
+  int l_ = 0, beta_ = 0, rows_ = 0, cols_ = 0;
+  size_t stride_ = 0;                  // floats per padded row (with slack for full-width SIMD reads)
+  size_t prefix_stride_ = 0;           // entries per row_prefix row
+  size_t window_stride_ = 0;           // entries per window-stat row
+  std::vector<float> padded_;          // (rows + 2 beta) x stride_
+  std::vector<std::uint16_t> row_prefix_;  // (rows + 2 beta) x prefix_stride_
+  std::vector<float> window_sum_;      // (rows + 2 beta - l + 1) x window_stride_
+  std::vector<float> window_inv_;      // 1 / ||I - mean I|| per window, 0 when flat
+};
+
+/// NCC of template k against the teach window at every offset (dy, dx) in [-beta, beta]^2, written to
+/// out[(dy + beta) * (2 beta + 1) + (dx + beta)]. Offsets excluded by BorderMode::clip get NaN.
+void neighbourhood_ncc(const TeachFeatures& teach, const RepeatFeatures& repeat, size_t k, BorderMode border,
+                       float* out);
+
+/// Eq. 3.7: s(i, j, k) = max NCC over the neighbourhood (0 for a flat template or no valid offset).
+float aroi_similarity(const TeachFeatures& teach, const RepeatFeatures& repeat, size_t k, BorderMode border);
+
+/// Eq. 3.8: S(i, j) = sum over the aROIs of J'_j of s(i, j, k).
+double similarity(const TeachFeatures& teach, const RepeatFeatures& repeat, BorderMode border);
+
+/// Thread-safe LRU of TeachFeatures over a TeachMemory, shared by everything that scores aROIs.
+class TeachFeatureCache {
+ public:
+  TeachFeatureCache(std::shared_ptr<const TeachMemory> memory, int l, int beta, size_t capacity);
+  /// The prepared teach image i (computed on first use; concurrent callers may each compute it once).
+  std::shared_ptr<const TeachFeatures> get(size_t teach_index);
+  size_t capacity() const { return capacity_; }
+  size_t misses() const;
+
+ private:
+  std::shared_ptr<const TeachMemory> memory_;
+  int l_, beta_;
+  size_t capacity_;
+  mutable std::mutex mutex_;
+  std::list<size_t> lru_;  // front = most recent
+  std::unordered_map<size_t, std::pair<std::shared_ptr<const TeachFeatures>, std::list<size_t>::iterator>> map_;
+  size_t misses_ = 0;
+};
+
+}  // namespace dich

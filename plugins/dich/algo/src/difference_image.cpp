@@ -1,0 +1,197 @@
+#include "dich/difference_image.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+#include <opencv2/imgproc.hpp>
+
+namespace dich {
+
+cv::Mat luminance(const cv::Mat& frame) {
+  if (frame.empty()) throw InputError("difference image: empty camera frame");
+  if (frame.depth() != CV_8U)
+    throw InputError("difference image: camera frame must be 8-bit (got OpenCV depth " +
+                     std::to_string(frame.depth()) + ")");
+  cv::Mat lum;
+  switch (frame.channels()) {
+    case 1: lum = frame; break;
+    case 3: cv::cvtColor(frame, lum, cv::COLOR_BGR2GRAY); break;
+    case 4: cv::cvtColor(frame, lum, cv::COLOR_BGRA2GRAY); break;
+    default:
+      throw InputError("difference image: camera frame must have 1, 3 or 4 channels (got " +
+                       std::to_string(frame.channels()) + ")");
+  }
+  return lum;
+}
+
+std::vector<std::uint8_t> threshold_table(const DifferenceParams& p) {
+  p.validate();
+  double lg[256];
+  for (int i = 0; i < 256; ++i) {
+    const double v = p.log_offset + i;
+    lg[i] = std::log(v > 0.0 ? v : 0.5);  // log_offset 0: a black pixel reads as half a grey level
+  }
+  std::vector<std::uint8_t> t(256 * 256);
+  for (int prev = 0; prev < 256; ++prev)
+    for (int cur = 0; cur < 256; ++cur) {
+      const double d = lg[cur] - lg[prev];
+      const bool changed = p.mode == LogRatioMode::absolute ? std::abs(d) > p.delta : d > p.delta;
+      t[prev * 256 + cur] = changed ? 1 : 0;
+    }
+  return t;
+}
+
+int area_levels_for(const DifferenceParams& p, int camera_width, int camera_height) {
+  if (p.threshold_at != ThresholdAt::camera_area_sum) return 1;
+  if (p.area_levels > 0) return p.area_levels;
+  const double cell = (double(camera_width) / p.width) * (double(camera_height) / p.height);
+  return std::clamp(static_cast<int>(std::lround(cell)), 1, std::max(1, 255 / p.tau));
+}
+
+namespace {
+
+// Overlap weights of a 1-D area resampling from n_in to n_out samples, in integer units: input sample x spans
+// [x*n_out, (x+1)*n_out) and output cell c spans [c*n_in, (c+1)*n_in) on a common grid of n_in*n_out units.
+struct Taps {
+  std::vector<int> start;   // first input index per output cell
+  std::vector<int> count;   // number of input samples per output cell
+  std::vector<int> weight;  // flattened weights
+  std::vector<int> offset;  // offset into weight per output cell
+};
+
+Taps make_taps(int n_in, int n_out) {
+  Taps t;
+  t.start.resize(n_out);
+  t.count.resize(n_out);
+  t.offset.resize(n_out);
+  for (int c = 0; c < n_out; ++c) {
+    const long long lo = static_cast<long long>(c) * n_in, hi = static_cast<long long>(c + 1) * n_in;
+    const int x0 = static_cast<int>(lo / n_out);
+    const int x1 = static_cast<int>((hi + n_out - 1) / n_out);  // exclusive
+    t.start[c] = x0;
+    t.offset[c] = static_cast<int>(t.weight.size());
+    int cnt = 0;
+    for (int x = x0; x < x1 && x < n_in; ++x) {
+      const long long a = std::max<long long>(lo, static_cast<long long>(x) * n_out);
+      const long long b = std::min<long long>(hi, static_cast<long long>(x + 1) * n_out);
+      if (b > a) {
+        t.weight.push_back(static_cast<int>(b - a));
+        ++cnt;
+      } else if (cnt == 0) {
+        ++t.start[c];
+      }
+    }
+    t.count[c] = cnt;
+  }
+  return t;
+}
+
+}  // namespace
+
+cv::Mat area_sum_downscale(const cv::Mat& acc, int width, int height, int levels) {
+  CV_Assert(acc.type() == CV_8UC1);
+  const int W = acc.cols, H = acc.rows;
+  const Taps tx = make_taps(W, width), ty = make_taps(H, height);
+  // Horizontal pass: camera rows x J columns, weights in units of 1/width of a camera pixel.
+  std::vector<std::int32_t> hs(static_cast<size_t>(H) * width);
+  for (int y = 0; y < H; ++y) {
+    const std::uint8_t* row = acc.ptr<std::uint8_t>(y);
+    std::int32_t* out = hs.data() + static_cast<size_t>(y) * width;
+    for (int c = 0; c < width; ++c) {
+      const int* w = tx.weight.data() + tx.offset[c];
+      const std::uint8_t* px = row + tx.start[c];
+      std::int32_t s = 0;
+      for (int k = 0; k < tx.count[c]; ++k) s += w[k] * px[k];
+      out[c] = s;
+    }
+  }
+  cv::Mat out(height, width, CV_8UC1);
+  const long long den = static_cast<long long>(W) * H;  // cell area in (1/width)x(1/height) units
+  std::vector<long long> col(width);
+  for (int r = 0; r < height; ++r) {
+    std::fill(col.begin(), col.end(), 0LL);
+    const int* w = ty.weight.data() + ty.offset[r];
+    for (int k = 0; k < ty.count[r]; ++k) {
+      const std::int32_t* in = hs.data() + static_cast<size_t>(ty.start[r] + k) * width;
+      const long long wk = w[k];
+      for (int c = 0; c < width; ++c) col[c] += wk * in[c];
+    }
+    std::uint8_t* o = out.ptr<std::uint8_t>(r);
+    for (int c = 0; c < width; ++c) {
+      const long long v = (2 * levels * col[c] + den) / (2 * den);  // round half up
+      o[c] = static_cast<std::uint8_t>(std::min<long long>(v, 255));
+    }
+  }
+  return out;
+}
+
+DifferenceImageBuilder::DifferenceImageBuilder(const DifferenceParams& params) : params_(params) {
+  params_.validate();
+  table_ = threshold_table(params_);
+}
+
+void DifferenceImageBuilder::reset() {
+  previous_.release();
+  accumulated_.release();
+  diffs_ = 0;
+  next_index_ = 0;
+  camera_size_ = cv::Size();
+}
+
+std::optional<DifferenceImage> DifferenceImageBuilder::push(const cv::Mat& frame, std::uint64_t camera_frame,
+                                                            double stamp) {
+  cv::Mat lum = luminance(frame);
+  if (camera_size_.area() == 0) {
+    camera_size_ = lum.size();
+    levels_ = area_levels_for(params_, lum.cols, lum.rows);
+  } else if (lum.size() != camera_size_) {
+    throw InputError("difference image: camera frame size changed from " + std::to_string(camera_size_.width) +
+                     "x" + std::to_string(camera_size_.height) + " to " + std::to_string(lum.cols) + "x" +
+                     std::to_string(lum.rows) + " mid-stream");
+  }
+  if (params_.threshold_at == ThresholdAt::j_resolution) {
+    cv::Mat small;
+    cv::resize(lum, small, cv::Size(params_.width, params_.height), 0, 0, cv::INTER_AREA);
+    lum = small;
+  } else if (!lum.isContinuous() || lum.data == frame.data) {
+    lum = lum.clone();  // keep our own copy: the caller may reuse its frame buffer
+  }
+  if (previous_.empty()) {
+    previous_ = lum;
+    first_frame_ = camera_frame;
+    first_stamp_ = stamp;
+    return std::nullopt;
+  }
+  if (accumulated_.empty()) accumulated_ = cv::Mat::zeros(lum.size(), CV_8UC1);
+
+  // K_t via the 256x256 table, added into the running sum (values <= tau <= 255, no overflow).
+  const std::uint8_t* table = table_.data();
+  const int rows = lum.rows, cols = lum.cols;
+  for (int y = 0; y < rows; ++y) {
+    const std::uint8_t* cur = lum.ptr<std::uint8_t>(y);
+    const std::uint8_t* prev = previous_.ptr<std::uint8_t>(y);
+    std::uint8_t* acc = accumulated_.ptr<std::uint8_t>(y);
+    for (int x = 0; x < cols; ++x) acc[x] += table[(prev[x] << 8) | cur[x]];
+  }
+  previous_ = lum;
+  if (++diffs_ < params_.tau) return std::nullopt;
+
+  DifferenceImage out;
+  if (params_.threshold_at == ThresholdAt::j_resolution)
+    out.image = accumulated_;
+  else
+    out.image = area_sum_downscale(accumulated_, params_.width, params_.height, levels_);
+  out.index = next_index_++;
+  out.first_frame = first_frame_;
+  out.first_stamp = first_stamp_;
+  out.last_frame = camera_frame;
+  out.last_stamp = stamp;
+  accumulated_ = cv::Mat();  // a fresh buffer: out.image may alias the old one
+  diffs_ = 0;
+  first_frame_ = camera_frame;  // the last frame of J_k is the first frame of J_{k+1}
+  first_stamp_ = stamp;
+  return out;
+}
+
+}  // namespace dich

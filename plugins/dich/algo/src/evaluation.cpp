@@ -1,0 +1,152 @@
+#include "dich/evaluation.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+
+#include <opencv2/imgcodecs.hpp>
+
+#include "dich/similarity.hpp"
+
+namespace dich {
+
+ImageFolderSequence::ImageFolderSequence(const std::string& folder, double fps) : fps_(fps) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (!fs::is_directory(folder, ec)) throw InputError("image folder not found: " + folder);
+  for (const auto& e : fs::directory_iterator(folder)) {
+    std::string ext = e.path().extension().string();
+    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+    if (e.is_regular_file() && (ext == ".jpg" || ext == ".jpeg" || ext == ".png")) files_.push_back(e.path().string());
+  }
+  std::sort(files_.begin(), files_.end());
+  std::ostringstream id;
+  id << "folder:" << fs::absolute(folder).string();
+  for (const auto& f : files_)
+    id << "|" << fs::path(f).filename().string() << ":" << fs::file_size(f, ec) << ":"
+       << fs::last_write_time(f, ec).time_since_epoch().count();
+  identity_ = id.str();
+}
+
+cv::Mat ImageFolderSequence::frame(size_t i) const {
+  if (i >= files_.size()) throw InputError("image folder: frame " + std::to_string(i) + " of " + std::to_string(files_.size()));
+  cv::Mat m = cv::imread(files_[i], cv::IMREAD_COLOR);
+  if (m.empty()) throw InputError("image folder: cannot read " + files_[i]);
+  return m;
+}
+
+std::vector<GroundTruthRange> load_ground_truth_csv(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw InputError("ground truth: cannot open " + path);
+  std::vector<GroundTruthRange> out;
+  std::string line;
+  size_t n = 0;
+  while (std::getline(in, line)) {
+    ++n;
+    if (line.empty()) continue;
+    std::replace(line.begin(), line.end(), ',', ' ');
+    std::istringstream ls(line);
+    GroundTruthRange g;
+    if (!(ls >> g.query_frame >> g.first_ref_frame >> g.last_ref_frame)) {
+      if (n == 1) continue;  // header
+      throw InputError("ground truth: bad line " + std::to_string(n) + " in " + path);
+    }
+    out.push_back(g);
+  }
+  return out;
+}
+
+namespace {
+
+std::int64_t map_frame(std::uint64_t q, std::uint64_t rf, std::uint64_t rl, const TeachImageInfo& t) {
+  if (rl == rf) return static_cast<std::int64_t>(t.last_frame);
+  const double f = double(q - rf) / double(rl - rf);
+  return static_cast<std::int64_t>(t.first_frame) + std::llround(f * double(t.last_frame - t.first_frame));
+}
+
+struct Estimate {
+  std::uint64_t first, last;
+  bool localized;
+  TeachImageInfo teach;
+  PairingStatus status;
+};
+
+PairingEvaluation score(const std::vector<Estimate>& est, const std::vector<GroundTruthRange>& truth) {
+  PairingEvaluation ev;
+  ev.frames = truth.size();
+  for (const auto& g : truth) {
+    FramePairing fp;
+    fp.query_frame = g.query_frame;
+    for (const Estimate& e : est)
+      if (g.query_frame > e.first && g.query_frame <= e.last) {
+        fp.status = e.status;
+        if (e.localized) {
+          fp.estimated = true;
+          fp.ref_frame = map_frame(g.query_frame, e.first, e.last, e.teach);
+          fp.correct = fp.ref_frame >= static_cast<std::int64_t>(g.first_ref_frame) &&
+                       fp.ref_frame <= static_cast<std::int64_t>(g.last_ref_frame);
+        }
+        break;
+      }
+    ev.estimated += fp.estimated;
+    ev.correct += fp.correct;
+    ev.per_frame.push_back(fp);
+  }
+  ev.fraction = ev.frames ? double(ev.correct) / ev.frames : 0.0;
+  return ev;
+}
+
+}  // namespace
+
+PairingEvaluation evaluate_pairing(const FrameSequence& teach, const FrameSequence& repeat,
+                                   const std::vector<GroundTruthRange>& truth, const DifferenceParams& difference,
+                                   const LocalizerParams& params, const TeachMemoryOptions& memory) {
+  const auto t0 = std::chrono::steady_clock::now();
+  auto mem = TeachMemory::open(teach, difference, memory);
+  Localizer loc(mem, params);
+  DifferenceImageBuilder builder(difference);
+  std::vector<Estimate> est;
+  for (size_t f = 0; f < repeat.size(); ++f)
+    if (auto J = builder.push(repeat.frame(f), repeat.frame_number(f), repeat.stamp(f))) {
+      const LocalizationResult r = loc.push(*J);
+      est.push_back(Estimate{J->first_frame, J->last_frame, r.pairing.localized, r.pairing.teach, r.pairing.status});
+    }
+  PairingEvaluation ev = score(est, truth);
+  ev.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return ev;
+}
+
+PairingEvaluation evaluate_single_image(const FrameSequence& teach, const FrameSequence& repeat,
+                                        const std::vector<GroundTruthRange>& truth,
+                                        const DifferenceParams& difference, const LocalizerParams& params) {
+  params.validate();
+  const auto t0 = std::chrono::steady_clock::now();
+  auto mem = TeachMemory::open(teach, difference);
+  std::vector<TeachFeatures> tf;
+  for (size_t i = 0; i < mem->size(); ++i) tf.emplace_back(mem->image(i), params.aroi.side(), params.similarity.beta);
+  DifferenceImageBuilder builder(difference);
+  std::vector<Estimate> est;
+  for (size_t f = 0; f < repeat.size(); ++f)
+    if (auto J = builder.push(repeat.frame(f), repeat.frame_number(f), repeat.stamp(f))) {
+      const RepeatFeatures rf = make_repeat_features(J->image, params.aroi);
+      size_t best = 0;
+      double bs = -1e300;
+      for (size_t i = 0; i < tf.size(); ++i) {
+        const double s = similarity(tf[i], rf, params.similarity.border);
+        if (s > bs) {
+          bs = s;
+          best = i;
+        }
+      }
+      est.push_back(Estimate{J->first_frame, J->last_frame, !rf.templates.empty(), mem->info(best), PairingStatus::tracking});
+    }
+  PairingEvaluation ev = score(est, truth);
+  ev.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return ev;
+}
+
+}  // namespace dich

@@ -1,0 +1,39 @@
+#include "dich/localizer.hpp"
+
+#include "dich/teach_memory.hpp"
+
+namespace dich {
+
+namespace {
+const LocalizerParams& validated(const LocalizerParams& p) {
+  p.validate();
+  return p;
+}
+}  // namespace
+
+Localizer::Localizer(std::shared_ptr<const TeachMemory> teach, const LocalizerParams& params)
+    : teach_(teach),
+      params_(validated(params)),
+      pairing_(std::move(teach), params.aroi, params.similarity, params.pairing),
+      shift_(params.shift) {}
+
+void Localizer::reset() {
+  pairing_.reset();
+  shift_.reset();
+}
+
+LocalizationResult Localizer::push(const DifferenceImage& repeat) {
+  LocalizationResult r;
+  r.repeat_first_frame = repeat.first_frame;
+  r.repeat_last_frame = repeat.last_frame;
+  r.repeat_first_stamp = repeat.first_stamp;
+  r.repeat_last_stamp = repeat.last_stamp;
+  r.pairing = pairing_.push(repeat);
+  if (r.pairing.localized) {
+    r.shift = shift_.push(teach_->image(static_cast<size_t>(r.pairing.teach_index)), repeat.image);
+    r.has_shift = true;
+  }
+  return r;
+}
+
+}  // namespace dich

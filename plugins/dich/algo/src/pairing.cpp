@@ -1,0 +1,488 @@
+#include "dich/pairing.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+#include <random>
+
+#include <tbb/parallel_for.h>
+
+#include "dich/teach_memory.hpp"
+
+namespace dich {
+
+const char* to_string(PairingStatus s) {
+  switch (s) {
+    case PairingStatus::warming_up: return "warming_up";
+    case PairingStatus::searching: return "searching";
+    case PairingStatus::tracking: return "tracking";
+    case PairingStatus::lost: return "lost";
+  }
+  return "?";
+}
+
+namespace {
+
+struct Point {
+  double j, i, w;
+  int col;
+};
+
+struct Rows {
+  std::int64_t lo, hi;  // half-open teach range of one repeat column
+};
+
+// Weighted least squares i = m*j + b over one point per column.
+bool least_squares(const std::vector<const Point*>& pts, double& m, double& b) {
+  double sw = 0, sj = 0, si = 0;
+  for (const Point* p : pts) {
+    sw += p->w;
+    sj += p->w * p->j;
+    si += p->w * p->i;
+  }
+  if (pts.size() < 2 || sw <= 0) return false;
+  const double mj = sj / sw, mi = si / sw;
+  double sjj = 0, sji = 0;
+  for (const Point* p : pts) {
+    sjj += p->w * (p->j - mj) * (p->j - mj);
+    sji += p->w * (p->j - mj) * (p->i - mi);
+  }
+  if (sjj <= 1e-12) return false;
+  m = sji / sjj;
+  b = mi - m * mj;
+  return true;
+}
+
+}  // namespace
+
+PairingTracker::PairingTracker(std::shared_ptr<const TeachMemory> teach, const AroiParams& aroi,
+                               const SimilarityParams& sim, const PairingParams& pairing)
+    : teach_(std::move(teach)),
+      aroi_(aroi),
+      sim_(sim),
+      p_(pairing),
+      cache_(teach_, aroi.side(), sim.beta,
+             sim.teach_cache_images > 0 ? static_cast<size_t>(sim.teach_cache_images)
+                                        : static_cast<size_t>(pairing.w_t + 32)) {
+  aroi_.validate();
+  sim_.validate();
+  p_.validate();
+  if (p_.global.min_columns > p_.w_r)
+    throw ParameterError("PairingParams.global.min_columns must be <= w_r (got " +
+                         std::to_string(p_.global.min_columns) + " > " + std::to_string(p_.w_r) + ")");
+  if (teach_->size() == 0) throw InputError("pairing: the teach memory is empty");
+  if (teach_->width() < aroi_.side() || teach_->height() < aroi_.side())
+    throw InputError("pairing: teach J smaller than the aROI side");
+  reset();
+}
+
+void PairingTracker::reset() {
+  history_.clear();
+  next_j_ = 0;
+  report_ = GlobalSearchReport{};
+  initialized_ = p_.initial == InitialMode::start_of_route;
+  m_ = p_.initial_slope;
+  b_ = p_.initial_intercept;
+}
+
+const RepeatFeatures& PairingTracker::current_features() const {
+  if (history_.empty()) throw InputError("pairing: no repeat image pushed yet");
+  return history_.back().features;
+}
+
+float PairingTracker::s_of(const Entry& e, std::int64_t i) const {
+  auto it = e.s.find(static_cast<std::uint32_t>(i));
+  return it == e.s.end() ? 0.0f : it->second;
+}
+
+std::pair<std::int64_t, std::int64_t> PairingTracker::window_for(double centre) const {
+  const std::int64_t n = static_cast<std::int64_t>(teach_->size());
+  const std::int64_t w = p_.w_t;
+  if (n <= w) return {0, n};
+  std::int64_t lo = static_cast<std::int64_t>(std::llround(centre)) - w / 2;
+  lo = std::clamp<std::int64_t>(lo, 0, n - w);  // symmetric window moved inside the record
+  return {lo, lo + w};
+}
+
+// Computes every missing S(i, e) for the listed (teach range per entry) cells, in parallel.
+size_t PairingTracker::ensure(std::int64_t lo, std::int64_t hi, size_t first_entry) {
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> todo;  // (teach i, entry)
+  for (size_t e = first_entry; e < history_.size(); ++e)
+    for (std::int64_t i = lo; i < hi; ++i)
+      if (!history_[e].s.count(static_cast<std::uint32_t>(i)))
+        todo.emplace_back(static_cast<std::uint32_t>(i), static_cast<std::uint32_t>(e));
+  if (todo.empty()) return 0;
+  // Group by teach image so a task fetches its TeachFeatures once.
+  std::sort(todo.begin(), todo.end());
+  std::vector<float> out(todo.size());
+  std::vector<size_t> starts;
+  for (size_t k = 0; k < todo.size(); ++k)
+    if (k == 0 || todo[k].first != todo[k - 1].first) starts.push_back(k);
+  starts.push_back(todo.size());
+  tbb::parallel_for(size_t(0), starts.size() - 1, [&](size_t g) {
+    auto tf = cache_.get(todo[starts[g]].first);
+    for (size_t k = starts[g]; k < starts[g + 1]; ++k)
+      out[k] = static_cast<float>(similarity(*tf, history_[todo[k].second].features, sim_.border));
+  });
+  for (size_t k = 0; k < todo.size(); ++k) history_[todo[k].second].s[todo[k].first] = out[k];
+  return todo.size();
+}
+
+PairingTracker::Fit PairingTracker::fit(std::int64_t lo, std::int64_t hi, size_t first_entry,
+                                        const std::vector<std::int64_t>* band_lo,
+                                        const std::vector<std::int64_t>* band_hi, std::uint64_t salt) const {
+  // Candidate points: strongest local maxima of each column, weight = column z-score.
+  std::vector<Point> pts;
+  int columns = 0;
+  std::vector<float> v;
+  for (size_t e = first_entry; e < history_.size(); ++e) {
+    const std::int64_t a = band_lo ? (*band_lo)[e - first_entry] : lo;
+    const std::int64_t z = band_hi ? (*band_hi)[e - first_entry] : hi;
+    if (z - a < 1) continue;
+    ++columns;
+    v.resize(static_cast<size_t>(z - a));
+    for (std::int64_t i = a; i < z; ++i) v[static_cast<size_t>(i - a)] = s_of(history_[e], i);
+    double mean = 0, sq = 0;
+    for (float x : v) mean += x;
+    mean /= v.size();
+    for (float x : v) sq += (x - mean) * (x - mean);
+    const double sd = std::sqrt(sq / v.size());
+    if (!(sd > 1e-9)) continue;  // flat column (e.g. no aROIs): no evidence
+    std::vector<std::pair<float, size_t>> maxima;
+    // A maximum on the window border is only a candidate where the border is the record's end: otherwise the
+    // real peak may lie just outside, and the border point would drag the fit (e.g. old columns of a steep
+    // trend fall below a window centred on the newest prediction).
+    const std::int64_t n_teach = static_cast<std::int64_t>(teach_->size());
+    for (size_t k = 0; k < v.size(); ++k) {
+      const bool left = k == 0 ? a == 0 : v[k] >= v[k - 1];
+      const bool right = k + 1 == v.size() ? z == n_teach : v[k] > v[k + 1];
+      if (left && right && v[k] > mean) maxima.emplace_back(v[k], k);
+    }
+    std::sort(maxima.begin(), maxima.end(), [](auto& x, auto& y) { return x.first > y.first || (x.first == y.first && x.second < y.second); });
+    const size_t K = std::min(maxima.size(), static_cast<size_t>(p_.candidates_per_column));
+    for (size_t k = 0; k < K; ++k)
+      pts.push_back(Point{static_cast<double>(history_[e].j), static_cast<double>(a + maxima[k].second),
+                          (maxima[k].first - mean) / sd, static_cast<int>(e)});
+  }
+  Fit best;
+  if (pts.size() < 2) return best;
+  const double d = p_.inlier_distance;
+  auto score_line = [&](double m, double b, std::vector<const Point*>* inl) {
+    // Best inlier per column (points are grouped by column in order).
+    double score = 0;
+    int cols = 0;
+    size_t k = 0;
+    while (k < pts.size()) {
+      const int col = pts[k].col;
+      const Point* bestp = nullptr;
+      for (; k < pts.size() && pts[k].col == col; ++k)
+        if (std::abs(pts[k].i - (m * pts[k].j + b)) <= d && (!bestp || pts[k].w > bestp->w)) bestp = &pts[k];
+      if (bestp) {
+        score += bestp->w;
+        ++cols;
+        if (inl) inl->push_back(bestp);
+      }
+    }
+    return std::make_pair(score, cols);
+  };
+  auto consider = [&](const Point& a, const Point& b) {
+    if (a.col == b.col) return;
+    const double m = (b.i - a.i) / (b.j - a.j);
+    if (m < p_.slope_min || m > p_.slope_max) return;
+    const double c = a.i - m * a.j;
+    const auto [score, cols] = score_line(m, c, nullptr);
+    if (score > best.score) best = Fit{true, m, c, cols, score};
+  };
+  const size_t np = pts.size();
+  const size_t pairs = np * (np - 1) / 2;
+  if (pairs <= static_cast<size_t>(p_.ransac_iterations)) {
+    for (size_t x = 0; x < np; ++x)
+      for (size_t y = x + 1; y < np; ++y) consider(pts[x], pts[y]);
+  } else {
+    std::mt19937_64 rng(p_.seed ^ (salt * 0x9E3779B97F4A7C15ULL));
+    std::uniform_int_distribution<size_t> pick(0, np - 1);
+    for (int it = 0; it < p_.ransac_iterations; ++it) {
+      const size_t x = pick(rng), y = pick(rng);
+      if (x != y) consider(pts[x], pts[y]);
+    }
+  }
+  if (!best.ok) return best;
+  // Least-squares refit on the inliers, twice (the refitted line may gain or lose inliers).
+  for (int pass = 0; pass < 2; ++pass) {
+    std::vector<const Point*> inl;
+    score_line(best.m, best.b, &inl);
+    double m, b;
+    if (!least_squares(inl, m, b) || m < p_.slope_min || m > p_.slope_max) break;
+    const auto [score, cols] = score_line(m, b, nullptr);
+    if (cols < best.inlier_columns) break;  // the refit must not lose consensus
+    best = Fit{true, m, b, cols, score};
+  }
+  (void)columns;
+  return best;
+}
+
+bool PairingTracker::global_search(size_t& evaluations) {
+  const GlobalSearchParams& g = p_.global;
+  report_ = GlobalSearchReport{};
+  report_.ran = true;
+  const size_t first = history_.size() > static_cast<size_t>(p_.w_r) ? history_.size() - p_.w_r : 0;
+  const size_t E = history_.size() - first;
+  const std::int64_t n = static_cast<std::int64_t>(teach_->size());
+  const int cw = teach_->coarse_width(), ch = teach_->coarse_height();
+  const int S = std::min(g.coarse_shift, cw - 1);
+  const int nshift = 2 * S + 1;
+
+  // (1) Coarse map: max over horizontal shifts of the Pearson correlation of the overlapping descriptor parts.
+  // Repeat statistics per (entry, shift) are shared by every teach image.
+  struct Stat {
+    double sum, sq;
+  };
+  std::vector<Stat> rstat(E * nshift);
+  for (size_t e = 0; e < E; ++e) {
+    const float* r = history_[first + e].coarse.data();
+    for (int s = -S; s <= S; ++s) {
+      // teach column c matches repeat column c + s
+      double a = 0, b = 0;
+      for (int y = 0; y < ch; ++y)
+        for (int c = std::max(0, -s); c < std::min(cw, cw - s); ++c) {
+          const double x = r[y * cw + c + s];
+          a += x;
+          b += x * x;
+        }
+      rstat[e * nshift + (s + S)] = {a, b};
+    }
+  }
+  std::vector<float> C(static_cast<size_t>(n) * E, 0.0f);
+  tbb::parallel_for(std::int64_t(0), n, [&](std::int64_t i) {
+    const float* t = teach_->coarse(static_cast<size_t>(i));
+    for (int s = -S; s <= S; ++s) {
+      const int c0 = std::max(0, -s), c1 = std::min(cw, cw - s);
+      const double cnt = static_cast<double>(ch) * (c1 - c0);
+      double ta = 0, tb = 0;
+      for (int y = 0; y < ch; ++y)
+        for (int c = c0; c < c1; ++c) {
+          ta += t[y * cw + c];
+          tb += double(t[y * cw + c]) * t[y * cw + c];
+        }
+      const double tvar = tb - ta * ta / cnt;
+      for (size_t e = 0; e < E; ++e) {
+        const float* r = history_[first + e].coarse.data();
+        float cross = 0;
+        for (int y = 0; y < ch; ++y) {
+          const float* tr = t + y * cw;
+          const float* rr = r + y * cw + s;
+          for (int c = c0; c < c1; ++c) cross += tr[c] * rr[c];
+        }
+        const Stat rs = rstat[e * nshift + (s + S)];
+        const double rvar = rs.sq - rs.sum * rs.sum / cnt;
+        const double num = cross - ta * rs.sum / cnt;
+        const double v = (tvar > 1e-9 && rvar > 1e-9) ? num / std::sqrt(tvar * rvar) : 0.0;
+        float& dst = C[static_cast<size_t>(i) * E + e];
+        dst = std::max(dst, static_cast<float>(v));
+      }
+    }
+  });
+  // Column z-scores.
+  for (size_t e = 0; e < E; ++e) {
+    double mean = 0, sq = 0;
+    for (std::int64_t i = 0; i < n; ++i) mean += C[i * E + e];
+    mean /= n;
+    for (std::int64_t i = 0; i < n; ++i) sq += (C[i * E + e] - mean) * (C[i * E + e] - mean);
+    const double sd = std::sqrt(sq / n);
+    for (std::int64_t i = 0; i < n; ++i) C[i * E + e] = sd > 1e-9 ? static_cast<float>((C[i * E + e] - mean) / sd) : 0.0f;
+  }
+  // (2) Line search: lines through (j_e, i_end - m*(j_last - j_e)).
+  const double jl = static_cast<double>(history_.back().j);
+  std::vector<double> end_score(n, -1e300), end_slope(n, 1.0);
+  for (double m : g.slopes) {
+    if (m < p_.slope_min || m > p_.slope_max) continue;
+    for (std::int64_t ie = 0; ie < n; ++ie) {
+      double sc = 0;
+      for (size_t e = 0; e < E; ++e) {
+        const std::int64_t i = std::llround(ie - m * (jl - history_[first + e].j));
+        if (i >= 0 && i < n) sc += C[i * E + e];
+      }
+      sc /= E;
+      if (sc > end_score[ie]) {
+        end_score[ie] = sc;
+        end_slope[ie] = m;
+      }
+    }
+  }
+  std::vector<std::int64_t> order(n);
+  std::iota(order.begin(), order.end(), 0);
+  std::sort(order.begin(), order.end(), [&](auto a, auto b) { return end_score[a] > end_score[b] || (end_score[a] == end_score[b] && a < b); });
+  std::vector<std::int64_t> chosen;
+  for (std::int64_t ie : order) {
+    if (static_cast<int>(chosen.size()) >= g.candidates) break;
+    if (end_score[ie] <= -1e299) break;
+    bool near = false;
+    for (auto c : chosen) near = near || std::abs(c - ie) < g.candidate_separation;
+    if (!near) chosen.push_back(ie);
+  }
+  // (3) Verification with the full similarity in a band around each candidate line.
+  double bg_sum = 0;
+  size_t bg_n = 0;
+  for (std::int64_t ie : chosen) {
+    GlobalCandidate cand;
+    cand.coarse_score = end_score[ie];
+    cand.end_teach = static_cast<double>(ie);
+    cand.slope = end_slope[ie];
+    std::vector<std::int64_t> blo(E), bhi(E);
+    for (size_t e = 0; e < E; ++e) {
+      const double i = ie - cand.slope * (jl - history_[first + e].j);
+      blo[e] = std::clamp<std::int64_t>(std::llround(i) - g.margin, 0, n);
+      bhi[e] = std::clamp<std::int64_t>(std::llround(i) + g.margin + 1, 0, n);
+    }
+    // Compute the band cell by cell (ensure() works on rectangles; bands are narrow, so do per entry).
+    std::vector<std::pair<std::uint32_t, std::uint32_t>> todo;
+    for (size_t e = 0; e < E; ++e)
+      for (std::int64_t i = blo[e]; i < bhi[e]; ++i)
+        if (!history_[first + e].s.count(static_cast<std::uint32_t>(i)))
+          todo.emplace_back(static_cast<std::uint32_t>(i), static_cast<std::uint32_t>(first + e));
+    std::sort(todo.begin(), todo.end());
+    std::vector<float> out(todo.size());
+    std::vector<size_t> starts;
+    for (size_t k = 0; k < todo.size(); ++k)
+      if (k == 0 || todo[k].first != todo[k - 1].first) starts.push_back(k);
+    starts.push_back(todo.size());
+    tbb::parallel_for(size_t(0), starts.size() - 1, [&](size_t q) {
+      auto tf = cache_.get(todo[starts[q]].first);
+      for (size_t k = starts[q]; k < starts[q + 1]; ++k)
+        out[k] = static_cast<float>(similarity(*tf, history_[todo[k].second].features, sim_.border));
+    });
+    for (size_t k = 0; k < todo.size(); ++k) history_[todo[k].second].s[todo[k].first] = out[k];
+    evaluations += todo.size();
+
+    const Fit f = fit(0, 0, first, &blo, &bhi, history_.back().j ^ static_cast<std::uint64_t>(ie) << 20);
+    cand.fit_ok = f.ok;
+    cand.m = f.ok ? f.m : cand.slope;
+    cand.b = f.ok ? f.b : ie - cand.slope * jl;
+    cand.inlier_columns = f.ok ? f.inlier_columns : 0;
+    // Quality: mean over columns of the best S near the line, per aROI.
+    double q = 0, arois = 0;
+    for (size_t e = 0; e < E; ++e) {
+      const Entry& en = history_[first + e];
+      const double li = cand.m * en.j + cand.b;
+      float bestv = 0;
+      bool any = false;
+      for (std::int64_t i = std::max<std::int64_t>(0, std::llround(li - p_.inlier_distance));
+           i <= std::min<std::int64_t>(n - 1, std::llround(li + p_.inlier_distance)); ++i) {
+        const float v = s_of(en, i);
+        bestv = any ? std::max(bestv, v) : v;
+        any = true;
+      }
+      q += bestv;
+      arois += static_cast<double>(en.features.templates.size());
+      for (std::int64_t i = blo[e]; i < bhi[e]; ++i) {
+        bg_sum += s_of(en, i) / std::max<double>(1.0, static_cast<double>(en.features.templates.size()));
+        ++bg_n;
+      }
+    }
+    cand.quality = arois > 0 ? q / arois : 0.0;
+    report_.candidates.push_back(cand);
+  }
+  if (report_.candidates.empty()) return false;
+  report_.background = bg_n ? bg_sum / bg_n : 0.0;
+  int best = -1;
+  for (int k = 0; k < static_cast<int>(report_.candidates.size()); ++k)
+    if (report_.candidates[k].fit_ok && (best < 0 || report_.candidates[k].quality > report_.candidates[best].quality))
+      best = k;
+  report_.best = best;
+  if (best < 0) return false;
+  const GlobalCandidate& bc = report_.candidates[best];
+  double second = report_.background;
+  for (int k = 0; k < static_cast<int>(report_.candidates.size()); ++k) {
+    if (k == best) continue;
+    const GlobalCandidate& c = report_.candidates[k];
+    const double ce = c.m * jl + c.b, be = bc.m * jl + bc.b;
+    if (std::abs(ce - be) < g.candidate_separation) continue;  // the same place found twice
+    second = std::max(second, c.quality);
+  }
+  const double contrast = std::clamp((bc.quality - second) / std::max(bc.quality - report_.background, 1e-9), 0.0, 1.0);
+  report_.confidence = contrast * static_cast<double>(bc.inlier_columns) / static_cast<double>(E);
+  report_.confident = report_.confidence >= g.min_confidence;
+  if (report_.confident) {
+    m_ = bc.m;  // Eq. 3.12-3.13 bypassed for the initial trend (thesis section 3.2.3)
+    b_ = bc.b;
+  }
+  return report_.confident;
+}
+
+PairingResult PairingTracker::push(const DifferenceImage& repeat) {
+  if (repeat.image.type() != CV_8UC1 || repeat.image.cols != teach_->width() || repeat.image.rows != teach_->height())
+    throw InputError("pairing: repeat J must be CV_8UC1 " + std::to_string(teach_->width()) + "x" +
+                     std::to_string(teach_->height()) + " like the teach J's");
+  Entry en;
+  en.j = next_j_++;
+  en.features = make_repeat_features(repeat.image, aroi_);
+  coarse_descriptor(repeat.image, en.coarse);
+  history_.push_back(std::move(en));
+  while (history_.size() > static_cast<size_t>(p_.w_r)) history_.pop_front();
+
+  PairingResult res;
+  res.repeat_index = history_.back().j;
+  res.arois = history_.back().features.templates.size();
+  const double j = static_cast<double>(res.repeat_index);
+  const std::int64_t n = static_cast<std::int64_t>(teach_->size());
+
+  if (!initialized_) {
+    if (static_cast<int>(history_.size()) < p_.global.min_columns) {
+      res.status = PairingStatus::searching;
+      return res;
+    }
+    res.global_search_ran = true;
+    initialized_ = global_search(res.evaluations);
+    res.confidence = report_.confidence;
+    res.columns = static_cast<int>(history_.size());
+    if (!initialized_) {
+      res.status = PairingStatus::searching;
+      if (report_.best >= 0) {
+        res.m_fit = report_.candidates[report_.best].m;
+        res.b_fit = report_.candidates[report_.best].b;
+      }
+      return res;
+    }
+    res.status = PairingStatus::tracking;
+    res.fit_ok = true;
+    res.m_fit = m_;
+    res.b_fit = b_;
+    res.inlier_columns = report_.candidates[report_.best].inlier_columns;
+  } else if (static_cast<int>(history_.size()) < p_.min_columns) {
+    res.status = PairingStatus::warming_up;
+  } else {
+    const auto [lo, hi] = window_for(m_ * j + b_);
+    res.evaluations += ensure(lo, hi, 0);
+    const Fit f = fit(lo, hi, 0, nullptr, nullptr, res.repeat_index);
+    res.columns = static_cast<int>(history_.size());
+    res.fit_ok = f.ok;
+    res.m_fit = f.m;
+    res.b_fit = f.b;
+    res.inlier_columns = f.ok ? f.inlier_columns : 0;
+    res.confidence = static_cast<double>(res.inlier_columns) / res.columns;
+    const bool consensus = f.ok && f.inlier_columns >= 2 && res.confidence >= p_.min_inlier_fraction;
+    if (consensus) {
+      m_ = p_.lambda * m_ + (1.0 - p_.lambda) * f.m;
+      b_ = p_.lambda * b_ + (1.0 - p_.lambda) * f.b;
+      res.status = PairingStatus::tracking;
+    } else {
+      res.status = PairingStatus::lost;  // keep (m, b): extrapolate the previous trend
+    }
+  }
+  res.lost = res.status == PairingStatus::lost;
+  res.localized = true;
+  res.m = m_;
+  res.b = b_;
+  res.predicted = m_ * j + b_;
+  res.teach_index = std::clamp<std::int64_t>(std::llround(res.predicted), 0, n - 1);
+  res.teach = teach_->info(static_cast<size_t>(res.teach_index));
+  // Similarity column of the current repeat image over the window around the (new) prediction.
+  const auto [lo, hi] = window_for(res.predicted);
+  res.evaluations += ensure(lo, hi, history_.size() - 1);
+  res.window_first = lo;
+  res.similarity.resize(static_cast<size_t>(hi - lo));
+  for (std::int64_t i = lo; i < hi; ++i) res.similarity[i - lo] = s_of(history_.back(), i);
+  return res;
+}
+
+}  // namespace dich

@@ -1,0 +1,104 @@
+#include "dich/params.hpp"
+
+#include <cmath>
+#include <sstream>
+
+namespace dich {
+namespace {
+
+template <typename T>
+[[noreturn]] void fail(const char* field, const char* rule, T value) {
+  std::ostringstream os;
+  os << field << " must be " << rule << " (got " << value << ")";
+  throw ParameterError(os.str());
+}
+
+}  // namespace
+
+void DifferenceParams::validate() const {
+  if (!(delta > 0.0) || !std::isfinite(delta)) fail("DifferenceParams.delta", "a finite number > 0", delta);
+  if (tau < 1 || tau > 255) fail("DifferenceParams.tau", "in 1..255", tau);
+  if (width < 8 || width > 4096) fail("DifferenceParams.width", "in 8..4096", width);
+  if (height < 8 || height > 4096) fail("DifferenceParams.height", "in 8..4096", height);
+  if (!(log_offset >= 0.0) || !std::isfinite(log_offset))
+    fail("DifferenceParams.log_offset", "a finite number >= 0", log_offset);
+  if (mode != LogRatioMode::absolute && mode != LogRatioMode::signed_ratio)
+    fail("DifferenceParams.mode", "absolute or signed_ratio", static_cast<int>(mode));
+  if (threshold_at != ThresholdAt::camera_area_sum && threshold_at != ThresholdAt::j_resolution)
+    fail("DifferenceParams.threshold_at", "camera_area_sum or j_resolution", static_cast<int>(threshold_at));
+  if (area_levels < 0 || area_levels * tau > 255)
+    fail("DifferenceParams.area_levels", "0 (auto) or in 1..255/tau so that tau*area_levels fits 8 bits",
+         area_levels);
+}
+
+std::string DifferenceParams::describe() const {
+  std::ostringstream os;
+  os.precision(17);
+  os << "delta=" << delta << ";tau=" << tau << ";width=" << width << ";height=" << height
+     << ";mode=" << (mode == LogRatioMode::absolute ? "absolute" : "signed_ratio") << ";log_offset=" << log_offset
+     << ";threshold_at=" << (threshold_at == ThresholdAt::camera_area_sum ? "camera_area_sum" : "j_resolution")
+     << ";area_levels=" << area_levels;
+  return os.str();
+}
+
+void AroiParams::validate() const {
+  if (alpha < 1 || alpha > 63) fail("AroiParams.alpha", "in 1..63", alpha);
+  if (max_count < 0) fail("AroiParams.max_count", ">= 0 (0 = no cap)", max_count);
+  if (!(cutoff >= 0.0 && cutoff <= 1.0)) fail("AroiParams.cutoff", "in [0, 1]", cutoff);
+}
+
+void SimilarityParams::validate() const {
+  if (beta < 0 || beta > 63) fail("SimilarityParams.beta", "in 0..63", beta);
+  if (border != BorderMode::zero_pad && border != BorderMode::clip)
+    fail("SimilarityParams.border", "zero_pad or clip", static_cast<int>(border));
+  if (teach_cache_images < 0) fail("SimilarityParams.teach_cache_images", ">= 0 (0 = automatic)", teach_cache_images);
+}
+
+void GlobalSearchParams::validate() const {
+  if (min_columns < 2) fail("PairingParams.global.min_columns", ">= 2", min_columns);
+  if (slopes.empty()) throw ParameterError("PairingParams.global.slopes must not be empty");
+  for (double s : slopes)
+    if (!(s >= 0.0) || !std::isfinite(s)) fail("PairingParams.global.slopes[]", "finite and >= 0", s);
+  if (coarse_shift < 0 || coarse_shift > 16) fail("PairingParams.global.coarse_shift", "in 0..16", coarse_shift);
+  if (candidates < 1) fail("PairingParams.global.candidates", ">= 1", candidates);
+  if (candidate_separation < 1) fail("PairingParams.global.candidate_separation", ">= 1", candidate_separation);
+  if (margin < 0) fail("PairingParams.global.margin", ">= 0", margin);
+  if (!(min_confidence >= 0.0 && min_confidence <= 1.0))
+    fail("PairingParams.global.min_confidence", "in [0, 1]", min_confidence);
+}
+
+void PairingParams::validate() const {
+  if (w_r < 2) fail("PairingParams.w_r", ">= 2", w_r);
+  if (w_t < 3) fail("PairingParams.w_t", ">= 3", w_t);
+  if (!(lambda >= 0.0 && lambda < 1.0)) fail("PairingParams.lambda", "in [0, 1)", lambda);
+  if (ransac_iterations < 1) fail("PairingParams.ransac_iterations", ">= 1", ransac_iterations);
+  if (!(inlier_distance > 0.0)) fail("PairingParams.inlier_distance", "> 0", inlier_distance);
+  if (!std::isfinite(slope_min) || !std::isfinite(slope_max) || slope_min > slope_max)
+    fail("PairingParams.slope_min", "finite and <= slope_max", slope_min);
+  if (candidates_per_column < 1) fail("PairingParams.candidates_per_column", ">= 1", candidates_per_column);
+  if (min_columns < 2 || min_columns > w_r) fail("PairingParams.min_columns", "in 2..w_r", min_columns);
+  if (!(min_inlier_fraction >= 0.0 && min_inlier_fraction <= 1.0))
+    fail("PairingParams.min_inlier_fraction", "in [0, 1]", min_inlier_fraction);
+  if (initial != InitialMode::start_of_route && initial != InitialMode::global_search)
+    fail("PairingParams.initial", "start_of_route or global_search", static_cast<int>(initial));
+  if (!std::isfinite(initial_slope)) fail("PairingParams.initial_slope", "finite", initial_slope);
+  if (!std::isfinite(initial_intercept)) fail("PairingParams.initial_intercept", "finite", initial_intercept);
+  global.validate();
+}
+
+void ShiftParams::validate() const {
+  if (w_c < 1 || w_c > 1024) fail("ShiftParams.w_c", "in 1..1024", w_c);
+  if (w_r < 1) fail("ShiftParams.w_r", ">= 1", w_r);
+  if (epsilon < 0) fail("ShiftParams.epsilon", ">= 0", epsilon);
+  if (start != ShiftStart::around_argmax && start != ShiftStart::full_range)
+    fail("ShiftParams.start", "around_argmax or full_range", static_cast<int>(start));
+}
+
+void LocalizerParams::validate() const {
+  aroi.validate();
+  similarity.validate();
+  pairing.validate();
+  shift.validate();
+}
+
+}  // namespace dich

@@ -1,0 +1,143 @@
+#include "dich/shift.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+namespace dich {
+namespace {
+
+typedef float v16f __attribute__((vector_size(64)));
+
+// acc[x] += t * row[x] for every non-zero teach pixel of a block: the cross terms of all offsets at once,
+// 16 offsets at a time so the accumulator stays in a register. acc holds ceil(nx/16)*16 floats and every
+// repeat row has 16 floats of slack, so the last chunk needs no bounds check.
+__attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
+void block_cross(const float* __restrict rep, size_t stride, const int* __restrict rows, const int* __restrict cols,
+                 const float* __restrict vals, size_t count, int nx, float* __restrict acc) {
+  for (int x = 0; x < nx; x += 16) {
+    v16f a = {};
+    for (size_t q = 0; q < count; ++q) {
+      v16f r;
+      __builtin_memcpy(&r, rep + static_cast<size_t>(rows[q]) * stride + cols[q] + x, sizeof r);
+      a += vals[q] * r;
+    }
+    __builtin_memcpy(acc + x, &a, sizeof a);
+  }
+}
+
+}  // namespace
+
+std::vector<float> shift_likelihood(const cv::Mat& teach, const cv::Mat& repeat, int w_c) {
+  if (teach.type() != CV_8UC1 || repeat.type() != CV_8UC1 || teach.size() != repeat.size())
+    throw InputError("shift: teach and repeat J must be CV_8UC1 of the same size");
+  const int H = teach.rows, W = teach.cols;
+  if (w_c < 1 || w_c > W) throw InputError("shift: w_c = " + std::to_string(w_c) + " exceeds J width " + std::to_string(W));
+  const int max_shift = W - w_c, nx = W - w_c + 1;
+  std::vector<float> s(static_cast<size_t>(2 * max_shift + 1), 0.0f);
+  // Repeat J as float rows with 16 floats of slack (the kernel reads whole 16-offset chunks) and column sums.
+  const size_t stride = static_cast<size_t>(W) + 16;
+  std::vector<float> rep(static_cast<size_t>(H) * stride, 0.0f);
+  std::vector<double> cs(W + 1, 0.0), cq(W + 1, 0.0);
+  for (int r = 0; r < H; ++r) {
+    const std::uint8_t* p = repeat.ptr<std::uint8_t>(r);
+    for (int c = 0; c < W; ++c) {
+      rep[static_cast<size_t>(r) * stride + c] = p[c];
+      cs[c + 1] += p[c];
+      cq[c + 1] += double(p[c]) * p[c];
+    }
+  }
+  for (int c = 0; c < W; ++c) {
+    cs[c + 1] += cs[c];
+    cq[c + 1] += cq[c];
+  }
+  const double n = static_cast<double>(H) * w_c;
+  std::vector<double> inv_r(nx), sum_r(nx);
+  for (int x = 0; x < nx; ++x) {
+    const double a = cs[x + w_c] - cs[x], b = cq[x + w_c] - cq[x];
+    const double var_n = n * b - a * a;
+    sum_r[x] = a;
+    inv_r[x] = var_n > 0.5 ? std::sqrt(n / var_n) : 0.0;  // integer data: var_n is 0 or >= 1
+  }
+  std::vector<int> rows, cols;
+  std::vector<float> vals, acc((nx + 15) / 16 * 16);
+  for (int k = 0; k < W / w_c; ++k) {
+    rows.clear();
+    cols.clear();
+    vals.clear();
+    double a = 0, b = 0;
+    for (int r = 0; r < H; ++r) {
+      const std::uint8_t* p = teach.ptr<std::uint8_t>(r) + k * w_c;
+      for (int c = 0; c < w_c; ++c)
+        if (p[c]) {
+          rows.push_back(r);
+          cols.push_back(c);
+          vals.push_back(p[c]);
+          a += p[c];
+          b += double(p[c]) * p[c];
+        }
+    }
+    const double var_n = n * b - a * a;
+    if (var_n < 0.5) continue;  // flat teach column: NCC 0 at every offset
+    const double inv_t = std::sqrt(n / var_n), mean_t = a / n;
+    std::fill(acc.begin(), acc.end(), 0.0f);
+    block_cross(rep.data(), stride, rows.data(), cols.data(), vals.data(), vals.size(), nx, acc.data());
+    for (int x = 0; x < nx; ++x) {
+      const double ncc = (acc[x] - mean_t * sum_r[x]) * inv_t * inv_r[x];
+      s[static_cast<size_t>(x - k * w_c + max_shift)] += static_cast<float>(ncc);
+    }
+  }
+  return s;
+}
+
+ShiftEstimator::ShiftEstimator(const ShiftParams& params) : p_(params) { p_.validate(); }
+
+void ShiftEstimator::reset() {
+  recent_.clear();
+  have_h_ = false;
+  h_ = 0.0;
+}
+
+ShiftResult ShiftEstimator::push(const cv::Mat& teach, const cv::Mat& repeat) {
+  ShiftResult r;
+  r.pair_likelihood = shift_likelihood(teach, repeat, p_.w_c);
+  recent_.push_back(r.pair_likelihood);
+  while (recent_.size() > static_cast<size_t>(p_.w_r)) recent_.pop_front();
+  r.likelihood.assign(r.pair_likelihood.size(), 0.0f);
+  for (const auto& v : recent_) {
+    if (v.size() != r.likelihood.size()) throw InputError("shift: J size changed mid-stream");
+    for (size_t k = 0; k < v.size(); ++k) r.likelihood[k] += v[k];
+  }
+  r.pairs = static_cast<int>(recent_.size());
+  r.max_shift = static_cast<int>(r.likelihood.size() / 2);
+  const int M = r.max_shift;
+  int lo = -M, hi = M;
+  if (have_h_) {
+    const int c = static_cast<int>(std::lround(h_));
+    lo = c - p_.epsilon;
+    hi = c + p_.epsilon;
+  } else if (p_.start == ShiftStart::around_argmax) {
+    const int c = static_cast<int>(std::max_element(r.likelihood.begin(), r.likelihood.end()) - r.likelihood.begin()) - M;
+    lo = c - p_.epsilon;
+    hi = c + p_.epsilon;
+  }
+  lo = std::max(lo, -M);
+  hi = std::min(hi, M);
+  r.window_lo = lo;
+  r.window_hi = hi;
+  double sw = 0, swh = 0;
+  for (int h = lo; h <= hi; ++h) {
+    const double w = std::max(0.0f, r.likelihood[static_cast<size_t>(h + M)]);
+    sw += w;
+    swh += w * h;
+  }
+  if (sw > 0) {
+    h_ = swh / sw;
+    have_h_ = true;
+    r.valid = true;
+  }
+  r.h = h_;
+  return r;
+}
+
+}  // namespace dich

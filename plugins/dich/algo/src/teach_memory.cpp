@@ -1,0 +1,313 @@
+#include "dich/teach_memory.hpp"
+
+#include <fcntl.h>
+#include <sys/mman.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <optional>
+
+#include <tbb/parallel_for.h>
+
+namespace dich {
+namespace {
+
+constexpr char kMagic[8] = {'D', 'I', 'C', 'H', 'T', 'M', '0', '1'};
+constexpr std::uint32_t kVersion = 1;
+
+struct Header {
+  char magic[8];
+  std::uint32_t version;
+  std::uint32_t width, height, coarse_w, coarse_h, reserved;
+  std::uint64_t count;
+  std::uint64_t key_hash;
+  std::uint64_t key_offset, key_len;
+  std::uint64_t entries_offset, coarse_offset, images_offset, image_stride, file_size;
+};
+
+struct Entry {
+  std::uint64_t index, first_frame, last_frame;
+  double first_stamp, last_stamp;
+  std::uint32_t nonzero, reserved;
+};
+static_assert(sizeof(Entry) == 48);
+
+std::uint64_t fnv1a(const std::string& s) {
+  std::uint64_t h = 0xcbf29ce484222325ULL;
+  for (unsigned char c : s) {
+    h ^= c;
+    h *= 0x100000001b3ULL;
+  }
+  return h;
+}
+
+size_t align64(size_t x) { return (x + 63) & ~size_t(63); }
+
+std::string key_text(const std::string& identity, const DifferenceParams& p, size_t frames) {
+  return "dich-teach-v1|" + identity + "|" + p.describe() + "|frames=" + std::to_string(frames);
+}
+
+struct Layout {
+  Header h{};
+  size_t total = 0;
+};
+
+Layout make_layout(size_t count, const DifferenceParams& p, const std::string& key) {
+  Layout L;
+  Header& h = L.h;
+  std::memcpy(h.magic, kMagic, 8);
+  h.version = kVersion;
+  h.width = static_cast<std::uint32_t>(p.width);
+  h.height = static_cast<std::uint32_t>(p.height);
+  h.coarse_w = static_cast<std::uint32_t>((p.width + TeachMemory::kCoarseBlock - 1) / TeachMemory::kCoarseBlock);
+  h.coarse_h = static_cast<std::uint32_t>((p.height + TeachMemory::kCoarseBlock - 1) / TeachMemory::kCoarseBlock);
+  h.count = count;
+  h.key_hash = fnv1a(key);
+  h.key_offset = align64(sizeof(Header));
+  h.key_len = key.size();
+  h.entries_offset = align64(h.key_offset + key.size());
+  h.coarse_offset = align64(h.entries_offset + count * sizeof(Entry));
+  h.image_stride = align64(static_cast<size_t>(p.width) * p.height);
+  h.images_offset = align64(h.coarse_offset + count * h.coarse_w * h.coarse_h * sizeof(float));
+  h.file_size = h.images_offset + count * h.image_stride;
+  L.total = h.file_size;
+  return L;
+}
+
+// Computes J_k of the sequence into the store slots (image, entry, coarse).
+void fill_slot(const DifferenceImage& J, std::uint8_t* base, const Header& h, size_t k) {
+  std::uint8_t* img = base + h.images_offset + k * h.image_stride;
+  std::uint32_t nz = 0;
+  for (int r = 0; r < J.image.rows; ++r) {
+    const std::uint8_t* p = J.image.ptr<std::uint8_t>(r);
+    std::memcpy(img + static_cast<size_t>(r) * J.image.cols, p, J.image.cols);
+    for (int c = 0; c < J.image.cols; ++c) nz += p[c] != 0;
+  }
+  Entry e{};
+  e.index = k;
+  e.first_frame = J.first_frame;
+  e.last_frame = J.last_frame;
+  e.first_stamp = J.first_stamp;
+  e.last_stamp = J.last_stamp;
+  e.nonzero = nz;
+  std::memcpy(base + h.entries_offset + k * sizeof(Entry), &e, sizeof e);
+  std::vector<float> coarse;
+  coarse_descriptor(J.image, coarse);
+  std::memcpy(base + h.coarse_offset + k * h.coarse_w * h.coarse_h * sizeof(float), coarse.data(),
+              coarse.size() * sizeof(float));
+}
+
+void compute_all(const FrameSequence& seq, const DifferenceParams& p, size_t count, std::uint8_t* base,
+                 const Header& h, bool parallel) {
+  const size_t tau = static_cast<size_t>(p.tau);
+  auto check = [&](const DifferenceImage& J) {
+    if (J.image.cols != p.width || J.image.rows != p.height) throw InputError("teach memory: bad J size");
+  };
+  if (parallel && seq.concurrent_frames() && count > 1) {
+    // J_k depends only on frames tau*k ... tau*k+tau, so teach images are independent tasks.
+    tbb::parallel_for(size_t(0), count, [&](size_t k) {
+      DifferenceImageBuilder b(p);
+      std::optional<DifferenceImage> J;
+      for (size_t f = tau * k; f <= tau * k + tau; ++f) J = b.push(seq.frame(f), seq.frame_number(f), seq.stamp(f));
+      check(*J);
+      J->index = k;
+      fill_slot(*J, base, h, k);
+    });
+  } else {
+    DifferenceImageBuilder b(p);  // one stream: every frame decoded once
+    for (size_t f = 0; f < count * tau + 1; ++f)
+      if (auto J = b.push(seq.frame(f), seq.frame_number(f), seq.stamp(f))) {
+        check(*J);
+        fill_slot(*J, base, h, J->index);
+      }
+  }
+}
+
+std::string errno_text() { return std::strerror(errno); }
+
+}  // namespace
+
+void coarse_descriptor(const cv::Mat& J, std::vector<float>& out) {
+  CV_Assert(J.type() == CV_8UC1);
+  const int B = TeachMemory::kCoarseBlock;
+  const int cw = (J.cols + B - 1) / B, ch = (J.rows + B - 1) / B;
+  out.assign(static_cast<size_t>(cw) * ch, 0.0f);
+  for (int r = 0; r < J.rows; ++r) {
+    const std::uint8_t* p = J.ptr<std::uint8_t>(r);
+    float* o = out.data() + static_cast<size_t>(r / B) * cw;
+    for (int c = 0; c < J.cols; ++c) o[c / B] += p[c];
+  }
+}
+
+std::string TeachMemory::cache_file_name(const FrameSequence& seq, const DifferenceParams& p) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%016llx.bin",
+                static_cast<unsigned long long>(fnv1a(key_text(seq.identity(), p, seq.size()))));
+  return buf;
+}
+
+TeachMemory::~TeachMemory() {
+  if (map_) munmap(map_, map_size_);
+}
+
+void TeachMemory::attach(const std::uint8_t* base, size_t size) {
+  Header h;
+  if (size < sizeof h) throw Error("teach memory: store too small");
+  std::memcpy(&h, base, sizeof h);
+  if (std::memcmp(h.magic, kMagic, 8) != 0 || h.version != kVersion || h.file_size != size)
+    throw Error("teach memory: not a complete version-1 store");
+  base_ = base;
+  size_ = size;
+  count_ = h.count;
+  width_ = static_cast<int>(h.width);
+  height_ = static_cast<int>(h.height);
+  coarse_w_ = static_cast<int>(h.coarse_w);
+  coarse_h_ = static_cast<int>(h.coarse_h);
+  image_stride_ = h.image_stride;
+  entries_ = base + h.entries_offset;
+  coarse_ = reinterpret_cast<const float*>(base + h.coarse_offset);
+  images_ = base + h.images_offset;
+}
+
+cv::Mat TeachMemory::image(size_t k) const {
+  if (k >= count_) throw InputError("teach memory: image " + std::to_string(k) + " of " + std::to_string(count_));
+  return cv::Mat(height_, width_, CV_8UC1, const_cast<std::uint8_t*>(images_ + k * image_stride_));
+}
+
+TeachImageInfo TeachMemory::info(size_t k) const {
+  if (k >= count_) throw InputError("teach memory: info " + std::to_string(k) + " of " + std::to_string(count_));
+  Entry e;
+  std::memcpy(&e, entries_ + k * sizeof(Entry), sizeof e);
+  return TeachImageInfo{e.index, e.first_frame, e.last_frame, e.first_stamp, e.last_stamp, e.nonzero};
+}
+
+const float* TeachMemory::coarse(size_t k) const {
+  if (k >= count_) throw InputError("teach memory: coarse " + std::to_string(k) + " of " + std::to_string(count_));
+  return coarse_ + k * static_cast<size_t>(coarse_w_) * coarse_h_;
+}
+
+size_t TeachMemory::bytes_per_image() const {
+  return image_stride_ + static_cast<size_t>(coarse_w_) * coarse_h_ * sizeof(float) + sizeof(Entry);
+}
+
+std::shared_ptr<const TeachMemory> TeachMemory::from_images(const std::vector<DifferenceImage>& images,
+                                                            const DifferenceParams& p) {
+  p.validate();
+  std::shared_ptr<TeachMemory> m(new TeachMemory());
+  m->params_ = p;
+  const Layout L = make_layout(images.size(), p, "in-memory");
+  m->owned_.assign(L.total, 0);
+  std::uint8_t* base = m->owned_.data();
+  std::memcpy(base + L.h.key_offset, "in-memory", 9);
+  for (size_t k = 0; k < images.size(); ++k) {
+    const cv::Mat& J = images[k].image;
+    if (J.type() != CV_8UC1 || J.cols != p.width || J.rows != p.height)
+      throw InputError("teach memory: image " + std::to_string(k) + " must be CV_8UC1 " + std::to_string(p.width) +
+                       "x" + std::to_string(p.height));
+    DifferenceImage d = images[k];
+    fill_slot(d, base, L.h, k);
+  }
+  std::memcpy(base, &L.h, sizeof L.h);
+  m->attach(base, L.total);
+  return m;
+}
+
+std::shared_ptr<const TeachMemory> TeachMemory::open(const FrameSequence& seq, const DifferenceParams& p,
+                                                     const TeachMemoryOptions& opt) {
+  p.validate();
+  const size_t frames = seq.size();
+  const size_t count = frames >= 1 ? (frames - 1) / static_cast<size_t>(p.tau) : 0;
+  const std::string key = key_text(seq.identity(), p, frames);
+  const Layout L = make_layout(count, p, key);
+  std::shared_ptr<TeachMemory> m(new TeachMemory());
+  m->params_ = p;
+
+  if (opt.cache_dir.empty()) {
+    m->owned_.assign(L.total, 0);
+    std::uint8_t* base = m->owned_.data();
+    std::memcpy(base + L.h.key_offset, key.data(), key.size());
+    compute_all(seq, p, count, base, L.h, opt.parallel);
+    std::memcpy(base, &L.h, sizeof L.h);
+    m->attach(base, L.total);
+    return m;
+  }
+
+  std::error_code ec;
+  std::filesystem::create_directories(opt.cache_dir, ec);
+  if (ec) throw Error("teach memory: cannot create cache folder " + opt.cache_dir + ": " + ec.message());
+  const std::string path = (std::filesystem::path(opt.cache_dir) / cache_file_name(seq, p)).string();
+  m->path_ = path;
+
+  auto map_file = [&](const std::string& file) -> bool {
+    const int fd = ::open(file.c_str(), O_RDONLY | O_CLOEXEC);
+    if (fd < 0) return false;
+    struct stat st {};
+    if (fstat(fd, &st) != 0 || static_cast<size_t>(st.st_size) != L.total) {
+      ::close(fd);
+      return false;
+    }
+    void* addr = mmap(nullptr, L.total, PROT_READ, MAP_SHARED, fd, 0);
+    ::close(fd);
+    if (addr == MAP_FAILED) return false;
+    const auto* base = static_cast<const std::uint8_t*>(addr);
+    Header h;
+    std::memcpy(&h, base, sizeof h);
+    const bool ok = std::memcmp(h.magic, kMagic, 8) == 0 && h.version == kVersion && h.file_size == L.total &&
+                    h.key_len == key.size() && std::memcmp(base + h.key_offset, key.data(), key.size()) == 0;
+    if (!ok) {
+      munmap(addr, L.total);
+      return false;
+    }
+    m->map_ = addr;
+    m->map_size_ = L.total;
+    m->attach(base, L.total);
+    return true;
+  };
+
+  if (!opt.rebuild && map_file(path)) {
+    m->from_cache_ = true;
+    return m;
+  }
+
+  // Build through a writable mapping of a temporary file, header last, then rename into place.
+  const std::string tmp = path + ".tmp." + std::to_string(::getpid());
+  const int fd = ::open(tmp.c_str(), O_RDWR | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) throw Error("teach memory: cannot create " + tmp + ": " + errno_text());
+  if (ftruncate(fd, static_cast<off_t>(L.total)) != 0) {
+    const std::string err = errno_text();
+    ::close(fd);
+    std::filesystem::remove(tmp, ec);
+    throw Error("teach memory: cannot size " + tmp + ": " + err);
+  }
+  void* addr = mmap(nullptr, L.total, PROT_READ | PROT_WRITE, MAP_SHARED, fd, 0);
+  ::close(fd);
+  if (addr == MAP_FAILED) {
+    std::filesystem::remove(tmp, ec);
+    throw Error("teach memory: cannot map " + tmp + ": " + errno_text());
+  }
+  auto* base = static_cast<std::uint8_t*>(addr);
+  try {
+    std::memcpy(base + L.h.key_offset, key.data(), key.size());
+    compute_all(seq, p, count, base, L.h, opt.parallel);
+    std::memcpy(base, &L.h, sizeof L.h);
+    if (msync(addr, L.total, MS_SYNC) != 0) throw Error("teach memory: cannot write " + tmp + ": " + errno_text());
+  } catch (...) {
+    munmap(addr, L.total);
+    std::filesystem::remove(tmp, ec);
+    throw;
+  }
+  munmap(addr, L.total);
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) {
+    std::filesystem::remove(tmp, ec);
+    throw Error("teach memory: cannot rename " + tmp + " to " + path);
+  }
+  if (!map_file(path)) throw Error("teach memory: cannot map the cache file just written: " + path);
+  return m;
+}
+
+}  // namespace dich

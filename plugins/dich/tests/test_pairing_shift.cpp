@@ -1,0 +1,212 @@
+// Constructed localization cases on synthetic structured video (a textured scene seen by a camera moving
+// down it): repeat = teach, lateral offset, twice the speed, kidnapped start, blank input.
+#include <gtest/gtest.h>
+
+#include <opencv2/core.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
+#include "dich/localizer.hpp"
+#include "dich/synthetic.hpp"
+#include "dich/teach_memory.hpp"
+
+using namespace dich;
+
+namespace {
+
+constexpr int kCamW = 320, kCamH = 240;
+
+DifferenceParams test_difference() {
+  DifferenceParams p;
+  p.tau = 2;  // short tests; the J-level behaviour is what is under test
+  return p;
+}
+
+std::vector<DifferenceImage> repeat_images(const FrameSequence& seq, const DifferenceParams& p) {
+  DifferenceImageBuilder b(p);
+  std::vector<DifferenceImage> out;
+  for (size_t f = 0; f < seq.size(); ++f)
+    if (auto J = b.push(seq.frame(f), seq.frame_number(f), seq.stamp(f))) out.push_back(*J);
+  return out;
+}
+
+const SyntheticScene& scene() {
+  static const SyntheticScene s(kCamW, kCamH, 4000, 77);
+  return s;
+}
+
+}  // namespace
+
+TEST(Pairing, RepeatEqualsTeachPairsOnTheDiagonal) {
+  const DifferenceParams dp = test_difference();
+  SyntheticSequence teach(scene(), 161, 0, 3, 0, 1.0, 1, "diag-teach");
+  SyntheticSequence repeat(scene(), 161, 0, 3, 0, 1.0, 2, "diag-repeat");  // other sensor noise
+  auto mem = TeachMemory::open(teach, dp);
+  ASSERT_EQ(mem->size(), 80u);
+  Localizer loc(mem, LocalizerParams{});
+  int checked = 0;
+  for (const auto& J : repeat_images(repeat, dp)) {
+    const auto r = loc.push(J);
+    ASSERT_TRUE(r.pairing.localized);
+    EXPECT_GT(r.pairing.arois, 10u);
+    if (J.index >= 5) {
+      EXPECT_EQ(r.pairing.status, PairingStatus::tracking) << J.index;
+      EXPECT_LE(std::abs(r.pairing.teach_index - static_cast<std::int64_t>(J.index)), 1) << J.index;
+      // the similarity column peaks on the diagonal
+      const auto& s = r.pairing.similarity;
+      const auto peak = r.pairing.window_first + (std::max_element(s.begin(), s.end()) - s.begin());
+      EXPECT_LE(std::abs(peak - static_cast<std::int64_t>(J.index)), 1) << J.index;
+      EXPECT_NEAR(r.pairing.m_fit, 1.0, 0.15);
+      ++checked;
+    }
+    ASSERT_TRUE(r.has_shift);
+    if (J.index >= 5) {
+      EXPECT_NEAR(r.shift.h, 0.0, 1.0);
+    }
+  }
+  EXPECT_EQ(checked, 75);
+}
+
+TEST(Shift, LateralOffsetGivesShiftInJPixelsWithSign) {
+  const DifferenceParams dp = test_difference();
+  SyntheticSequence teach(scene(), 121, 0, 3, 0, 1.0, 3, "lat-teach");
+  auto mem = TeachMemory::open(teach, dp);
+  for (int lateral_cam : {10, -10}) {
+    // lateral > 0: repeat content appears shifted RIGHT by lateral camera pixels = lateral*256/320 J pixels
+    SyntheticSequence repeat(scene(), 121, 0, 3, lateral_cam, 1.0, 4, "lat-repeat");
+    const double expected = lateral_cam * 256.0 / kCamW;
+    Localizer loc(mem, LocalizerParams{});
+    LocalizationResult last;
+    for (const auto& J : repeat_images(repeat, dp)) {
+      last = loc.push(J);
+      if (J.index >= 25) {
+        EXPECT_LE(std::abs(last.pairing.teach_index - static_cast<std::int64_t>(J.index)), 1) << J.index;
+        EXPECT_NEAR(last.shift.h, expected, 1.0) << "lateral " << lateral_cam << " J " << J.index;
+      }
+    }
+    EXPECT_TRUE(last.shift.valid);
+  }
+  // A shift larger than beta (the aROI search) still comes out of Eq. 3.15-3.17 given the right pairs.
+  SyntheticSequence far(scene(), 41, 0, 3, 40, 1.0, 5, "far");  // 40 camera px = 32 J px
+  const auto rep = repeat_images(far, dp);
+  ShiftEstimator est(ShiftParams{});
+  ShiftResult r;
+  for (const auto& J : rep) r = est.push(mem->image(J.index), J.image);
+  EXPECT_NEAR(r.h, 32.0, 1.0);
+}
+
+TEST(Pairing, TwiceTheSpeedGivesSlopeTwo) {
+  const DifferenceParams dp = test_difference();
+  SyntheticSequence teach(scene(), 641, 0, 3, 0, 1.0, 6, "fast-teach");
+  SyntheticSequence repeat(scene(), 301, 0, 6, 0, 1.0, 7, "fast-repeat");
+  auto mem = TeachMemory::open(teach, dp);
+  // lambda 0.9 instead of Table 5.1's 0.98: with 0.98 the smoothed trend needs ~150 repeat images to move from
+  // the m = 1 start to 2 (Eq. 3.12); this test is about the fitted slope, not the smoothing rate.
+  LocalizerParams lp;
+  lp.pairing.lambda = 0.9;
+  Localizer loc(mem, lp);
+  PairingResult last;
+  std::vector<double> fits;
+  for (const auto& J : repeat_images(repeat, dp)) {
+    last = loc.push(J).pairing;
+    if (J.index >= 100 && last.fit_ok) fits.push_back(last.m_fit);
+    if (J.index >= 100) {
+      EXPECT_LE(std::abs(last.teach_index - 2 * static_cast<std::int64_t>(J.index)), 8) << J.index;
+    }
+  }
+  ASSERT_EQ(last.repeat_index, 149u);
+  EXPECT_EQ(last.status, PairingStatus::tracking);
+  ASSERT_GE(fits.size(), 40u);
+  std::sort(fits.begin(), fits.end());
+  std::printf("twice the speed: immediate slope over the last 50 J's: min %.2f median %.2f max %.2f; smoothed m %.3f\n",
+              fits.front(), fits[fits.size() / 2], fits.back(), last.m);
+  EXPECT_NEAR(fits[fits.size() / 2], 2.0, 0.15);  // immediate trend (each single fit is noisy)
+  EXPECT_NEAR(last.m, 2.0, 0.1);       // smoothed from the m = 1 start
+  EXPECT_LE(std::abs(last.teach_index - 298), 3);
+}
+
+TEST(Pairing, GlobalSearchFindsAKidnappedStart) {
+  const DifferenceParams dp = test_difference();
+  SyntheticSequence teach(scene(), 601, 0, 3, 0, 1.0, 8, "kid-teach");
+  // The repeat starts at teach J 170 (travel 170 * tau * speed) and goes on at the same speed.
+  SyntheticSequence repeat(scene(), 81, 170 * 2 * 3, 3, 0, 1.0, 9, "kid-repeat");
+  auto mem = TeachMemory::open(teach, dp);
+  LocalizerParams lp;
+  lp.pairing.initial = InitialMode::global_search;
+  Localizer loc(mem, lp);
+  int first_found = -1;
+  for (const auto& J : repeat_images(repeat, dp)) {
+    const auto r = loc.push(J);
+    if (!r.pairing.localized) {
+      EXPECT_EQ(r.pairing.status, PairingStatus::searching);
+      EXPECT_FALSE(r.has_shift);
+      continue;
+    }
+    if (first_found < 0) {
+      first_found = static_cast<int>(J.index);
+      EXPECT_TRUE(r.pairing.global_search_ran);
+      EXPECT_GE(r.pairing.confidence, lp.pairing.global.min_confidence);
+    }
+    EXPECT_LE(std::abs(r.pairing.teach_index - (170 + static_cast<std::int64_t>(J.index))), 2) << J.index;
+  }
+  EXPECT_EQ(first_found, lp.pairing.global.min_columns - 1);  // found as soon as it may search
+}
+
+TEST(Pairing, BlankImagesGiveNoAroisAndLostWithoutCrashing) {
+  const DifferenceParams dp = test_difference();
+  SyntheticSequence teach(scene(), 101, 0, 3, 0, 1.0, 10, "blank-teach");
+  auto mem = TeachMemory::open(teach, dp);
+  const cv::Mat gray(kCamH, kCamW, CV_8UC3, cv::Scalar::all(128));
+  for (auto mode : {InitialMode::start_of_route, InitialMode::global_search}) {
+    LocalizerParams lp;
+    lp.pairing.initial = mode;
+    Localizer loc(mem, lp);
+    DifferenceImageBuilder b(dp);
+    LocalizationResult r;
+    for (int f = 0; f < 60; ++f)
+      if (auto J = b.push(gray, f, f)) {
+        r = loc.push(*J);
+        EXPECT_EQ(r.pairing.arois, 0u);
+        if (mode == InitialMode::global_search) {
+          EXPECT_FALSE(r.pairing.localized);
+        } else if (J->index >= 5) {
+          EXPECT_TRUE(r.pairing.lost);
+          EXPECT_EQ(r.pairing.status, PairingStatus::lost);
+          EXPECT_DOUBLE_EQ(r.pairing.m, 1.0);  // previous trend kept, not dragged to zero
+          EXPECT_DOUBLE_EQ(r.pairing.b, 0.0);
+          EXPECT_EQ(r.pairing.teach_index, static_cast<std::int64_t>(J->index));
+        }
+      }
+  }
+  // A blank teach record: nothing to match, still no crash.
+  std::vector<DifferenceImage> blank(30);
+  for (auto& d : blank) d.image = cv::Mat::zeros(192, 256, CV_8UC1);
+  auto empty_mem = TeachMemory::from_images(blank, dp);
+  Localizer loc(empty_mem, LocalizerParams{});
+  SyntheticSequence repeat(scene(), 41, 0, 3, 0, 1.0, 11, "blank-repeat");
+  for (const auto& J : repeat_images(repeat, dp)) {
+    const auto r = loc.push(J);
+    if (J.index >= 5) {
+      EXPECT_TRUE(r.pairing.lost);
+    }
+    EXPECT_FALSE(r.shift.valid);
+  }
+}
+
+TEST(Pairing, RejectsBadParametersAndInput) {
+  const DifferenceParams dp = test_difference();
+  SyntheticSequence teach(scene(), 21, 0, 3, 0, 0.0, 0, "bad");
+  auto mem = TeachMemory::open(teach, dp);
+  LocalizerParams lp;
+  lp.pairing.lambda = 1.0;
+  EXPECT_THROW(Localizer(mem, lp), ParameterError);
+  lp = LocalizerParams{};
+  lp.pairing.min_columns = 50;
+  EXPECT_THROW(Localizer(mem, lp), ParameterError);
+  Localizer loc(mem, LocalizerParams{});
+  DifferenceImage wrong;
+  wrong.image = cv::Mat::zeros(100, 100, CV_8UC1);
+  EXPECT_THROW(loc.push(wrong), InputError);
+}

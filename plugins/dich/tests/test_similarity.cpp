@@ -1,0 +1,164 @@
+// NCC neighbourhood search (Eq. 3.5-3.8, B.18) and shift likelihoods (Eq. 3.15) against the direct formula.
+#include <gtest/gtest.h>
+
+#include <opencv2/core.hpp>
+
+#include <cmath>
+#include <random>
+
+#include "dich/shift.hpp"
+#include "dich/similarity.hpp"
+
+using namespace dich;
+
+namespace {
+
+cv::Mat sparse_random(std::mt19937& rng, int w, int h, int density_pct, int maxv) {
+  cv::Mat J(h, w, CV_8UC1);
+  for (int i = 0; i < w * h; ++i) J.data[i] = (int(rng() % 100) < density_pct) ? static_cast<std::uint8_t>(1 + rng() % maxv) : 0;
+  return J;
+}
+
+int at_or_zero(const cv::Mat& I, int r, int c) {
+  return (r < 0 || c < 0 || r >= I.rows || c >= I.cols) ? 0 : I.at<std::uint8_t>(r, c);
+}
+
+// Pearson correlation of T (rows x cols at (tr, tc) in A) and the window at (ir, ic) of B (zero outside);
+// 0 when either has zero variance.
+double ncc_direct(const cv::Mat& A, int tr, int tc, const cv::Mat& B, int ir, int ic, int rows, int cols) {
+  const double n = double(rows) * cols;
+  double st = 0, si = 0;
+  for (int r = 0; r < rows; ++r)
+    for (int c = 0; c < cols; ++c) {
+      st += at_or_zero(A, tr + r, tc + c);
+      si += at_or_zero(B, ir + r, ic + c);
+    }
+  const double mt = st / n, mi = si / n;
+  double num = 0, vt = 0, vi = 0;
+  for (int r = 0; r < rows; ++r)
+    for (int c = 0; c < cols; ++c) {
+      const double a = at_or_zero(A, tr + r, tc + c) - mt, b = at_or_zero(B, ir + r, ic + c) - mi;
+      num += a * b;
+      vt += a * a;
+      vi += b * b;
+    }
+  if (vt < 1e-9 || vi < 1e-9) return 0.0;
+  return num / std::sqrt(vt * vi);
+}
+
+}  // namespace
+
+TEST(Similarity, NeighbourhoodNccEqualsDirectFormula) {
+  std::mt19937 rng(20);
+  for (int trial = 0; trial < 6; ++trial) {
+    const cv::Mat teach = sparse_random(rng, 70, 50, 8 + 6 * trial, 1 + 4 * trial);
+    cv::Mat repeat = sparse_random(rng, 70, 50, 8 + 6 * trial, 1 + 4 * trial);
+    if (trial == 5) repeat(cv::Rect(10, 10, 9, 9)).setTo(3);  // a flat (constant, non-zero) template
+    AroiParams ap;
+    ap.alpha = 4;  // l = 9
+    ap.max_count = 0;
+    ap.cutoff = 0.0;
+    for (int beta : {5, 17}) {  // 17: 35 offsets, more than one SIMD chunk
+      const TeachFeatures tf(teach, ap.side(), beta);
+      const RepeatFeatures rf = make_repeat_features(repeat, ap);
+      ASSERT_FALSE(rf.templates.empty());
+      const int nd = 2 * beta + 1, l = ap.side();
+      std::vector<float> out(nd * nd);
+      double sum_zero = 0, sum_clip = 0;
+      const size_t step = rf.templates.size() <= 25 ? 1 : 1 + rf.templates.size() / 25;
+      for (size_t k = 0; k < rf.templates.size(); k += step) {
+        const Aroi a = rf.templates[k].roi;
+        for (auto border : {BorderMode::zero_pad, BorderMode::clip}) {
+          neighbourhood_ncc(tf, rf, k, border, out.data());
+          double best = -2;
+          for (int dy = -beta; dy <= beta; ++dy)
+            for (int dx = -beta; dx <= beta; ++dx) {
+              const float got = out[(dy + beta) * nd + dx + beta];
+              const bool inside = a.row + dy >= 0 && a.col + dx >= 0 && a.row + dy + l <= 50 && a.col + dx + l <= 70;
+              if (border == BorderMode::clip && !inside) {
+                ASSERT_TRUE(std::isnan(got));
+                continue;
+              }
+              const double ref = ncc_direct(repeat, a.row, a.col, teach, a.row + dy, a.col + dx, l, l);
+              ASSERT_NEAR(got, ref, 1e-5) << "trial " << trial << " k " << k << " offset " << dy << "," << dx;
+              best = std::max(best, ref);
+            }
+          if (best < -1.5) best = 0;
+          EXPECT_NEAR(aroi_similarity(tf, rf, k, border), best, 1e-5);
+          (border == BorderMode::zero_pad ? sum_zero : sum_clip) += best;
+        }
+      }
+      if (step == 1) {  // every template was checked: S is their sum
+        EXPECT_NEAR(similarity(tf, rf, BorderMode::zero_pad), sum_zero, 1e-4);
+        EXPECT_NEAR(similarity(tf, rf, BorderMode::clip), sum_clip, 1e-4);
+      }
+    }
+  }
+}
+
+TEST(Similarity, FindsADisplacedPatchAndScoresFlatAsZero) {
+  std::mt19937 rng(21);
+  cv::Mat repeat = cv::Mat::zeros(192, 256, CV_8UC1);
+  sparse_random(rng, 25, 25, 40, 5).copyTo(repeat(cv::Rect(100, 80, 25, 25)));
+  cv::Mat teach = cv::Mat::zeros(192, 256, CV_8UC1);
+  repeat(cv::Rect(100, 80, 25, 25)).copyTo(teach(cv::Rect(100 - 7, 80 + 4, 25, 25)));
+  AroiParams ap;
+  const RepeatFeatures rf = make_repeat_features(repeat, ap);
+  ASSERT_GE(rf.templates.size(), 1u);
+  EXPECT_EQ(rf.templates[0].roi.row, 80);
+  EXPECT_EQ(rf.templates[0].roi.col, 100);
+  const TeachFeatures tf(teach, 25, 12);
+  std::vector<float> out(25 * 25);
+  neighbourhood_ncc(tf, rf, 0, BorderMode::zero_pad, out.data());
+  const int best = static_cast<int>(std::max_element(out.begin(), out.end()) - out.begin());
+  EXPECT_EQ(best / 25 - 12, 4);
+  EXPECT_EQ(best % 25 - 12, -7);
+  EXPECT_NEAR(out[best], 1.0, 1e-5);
+  const TeachFeatures empty(cv::Mat::zeros(192, 256, CV_8UC1), 25, 12);
+  EXPECT_EQ(similarity(empty, rf, BorderMode::zero_pad), 0.0);
+  // Near a border, zero padding searches symmetric offsets; clipping only the inside ones.
+  cv::Mat rep2 = cv::Mat::zeros(192, 256, CV_8UC1);
+  sparse_random(rng, 25, 25, 40, 5).copyTo(rep2(cv::Rect(0, 0, 25, 25)));
+  cv::Mat teach2 = cv::Mat::zeros(192, 256, CV_8UC1);
+  rep2(cv::Rect(3, 3, 22, 22)).copyTo(teach2(cv::Rect(0, 0, 22, 22)));  // content moved up-left, partly out
+  const RepeatFeatures rf2 = make_repeat_features(rep2, ap);
+  const TeachFeatures tf2(teach2, 25, 12);
+  const float zp = aroi_similarity(tf2, rf2, 0, BorderMode::zero_pad), cl = aroi_similarity(tf2, rf2, 0, BorderMode::clip);
+  EXPECT_GT(zp, 0.6);
+  EXPECT_GT(zp, cl + 0.3);
+}
+
+TEST(Shift, LikelihoodEqualsDirectFormula) {
+  std::mt19937 rng(22);
+  const int W = 64, H = 20, wc = 8;
+  const cv::Mat teach = sparse_random(rng, W, H, 20, 4), repeat = sparse_random(rng, W, H, 20, 4);
+  const auto s = shift_likelihood(teach, repeat, wc);
+  const int M = W - wc;
+  ASSERT_EQ(s.size(), size_t(2 * M + 1));
+  std::vector<double> ref(2 * M + 1, 0.0);
+  for (int k = 0; k < W / wc; ++k)
+    for (int x = 0; x <= W - wc; ++x) ref[x - k * wc + M] += ncc_direct(teach, 0, k * wc, repeat, 0, x, H, wc);
+  for (int i = 0; i < 2 * M + 1; ++i) ASSERT_NEAR(s[i], ref[i], 1e-4) << i;
+}
+
+TEST(Shift, SignConventionRepeatContentToTheRight) {
+  std::mt19937 rng(23);
+  const cv::Mat scene = sparse_random(rng, 340, 192, 10, 6);
+  const cv::Mat teach = scene(cv::Rect(40, 0, 256, 192)).clone();
+  for (int k : {-9, 0, 6, 30}) {
+    // Repeat content shifted RIGHT by k: repeat column x shows scene column (40 + x - k).
+    const cv::Mat repeat = scene(cv::Rect(40 - k, 0, 256, 192)).clone();
+    ShiftEstimator est(ShiftParams{});
+    const ShiftResult r = est.push(teach, repeat);
+    const int argmax = static_cast<int>(std::max_element(r.likelihood.begin(), r.likelihood.end()) - r.likelihood.begin()) - r.max_shift;
+    EXPECT_EQ(argmax, k);
+    EXPECT_TRUE(r.valid);
+    EXPECT_NEAR(r.h, k, 1.0);
+  }
+  ShiftEstimator est(ShiftParams{});
+  const cv::Mat blank = cv::Mat::zeros(192, 256, CV_8UC1);
+  const ShiftResult r = est.push(blank, blank);
+  EXPECT_FALSE(r.valid);  // all-zero sum: no estimate, no division by zero
+  EXPECT_EQ(r.h, 0.0);
+  EXPECT_THROW(shift_likelihood(blank, cv::Mat::zeros(10, 10, CV_8UC1), 16), InputError);
+}

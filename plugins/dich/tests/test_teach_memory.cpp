@@ -1,0 +1,114 @@
+// TeachMemory: equality with the streaming builder, cache file round trip, keys, compactness, concurrency.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <atomic>
+#include <thread>
+
+#include <opencv2/core.hpp>
+#include <unistd.h>
+
+#include "dich/synthetic.hpp"
+#include "dich/teach_memory.hpp"
+
+using namespace dich;
+
+namespace {
+
+std::string temp_dir(const std::string& name) {
+  const auto d = std::filesystem::temp_directory_path() / ("dich_tm_" + name + "_" + std::to_string(::getpid()));
+  std::filesystem::remove_all(d);
+  return d.string();
+}
+
+// A sequence that forbids concurrent reads, to exercise the sequential build.
+class SerialSequence : public SyntheticSequence {
+ public:
+  using SyntheticSequence::SyntheticSequence;
+  bool concurrent_frames() const override { return false; }
+};
+
+}  // namespace
+
+TEST(TeachMemory, EqualsStreamingBuilderAndRoundTripsThroughTheCache) {
+  const SyntheticScene scene(320, 240, 800, 5);
+  SyntheticSequence seq(scene, 52, 0, 3, 0, 1.0, 1, "tm");  // 52 frames, tau 5 -> 10 J's (frame 51 unused)
+  DifferenceParams p;
+  const std::string dir = temp_dir("roundtrip");
+  auto built = TeachMemory::open(seq, p, TeachMemoryOptions{dir});
+  ASSERT_EQ(built->size(), 10u);
+  EXPECT_FALSE(built->from_cache());
+  EXPECT_TRUE(std::filesystem::exists(built->path()));
+  EXPECT_EQ(std::filesystem::path(built->path()).filename().string(), TeachMemory::cache_file_name(seq, p));
+  EXPECT_LE(built->bytes_per_image(), 64u * 1024u);
+
+  DifferenceImageBuilder b(p);
+  std::vector<DifferenceImage> ref;
+  for (size_t f = 0; f < seq.size(); ++f)
+    if (auto J = b.push(seq.frame(f), seq.frame_number(f), seq.stamp(f))) ref.push_back(*J);
+  ASSERT_EQ(ref.size(), 10u);
+
+  auto loaded = TeachMemory::open(seq, p, TeachMemoryOptions{dir});
+  EXPECT_TRUE(loaded->from_cache());
+  SerialSequence serial(scene, 52, 0, 3, 0, 1.0, 1, "tm");
+  auto sequential = TeachMemory::open(serial, p);  // in memory, one stream
+  for (size_t k = 0; k < ref.size(); ++k) {
+    for (const TeachMemory* m : {built.get(), loaded.get(), sequential.get()}) {
+      EXPECT_EQ(cv::countNonZero(m->image(k) != ref[k].image), 0) << k;
+      const TeachImageInfo inf = m->info(k);
+      EXPECT_EQ(inf.index, k);
+      EXPECT_EQ(inf.first_frame, 5 * k);
+      EXPECT_EQ(inf.last_frame, 5 * k + 5);
+      EXPECT_DOUBLE_EQ(inf.last_stamp, seq.stamp(5 * k + 5));
+      EXPECT_EQ(inf.nonzero, static_cast<std::uint32_t>(cv::countNonZero(ref[k].image)));
+      std::vector<float> coarse;
+      coarse_descriptor(ref[k].image, coarse);
+      ASSERT_EQ(coarse.size(), size_t(m->coarse_width() * m->coarse_height()));
+      for (size_t c = 0; c < coarse.size(); ++c) ASSERT_EQ(m->coarse(k)[c], coarse[c]);
+    }
+  }
+  EXPECT_THROW(loaded->image(10), InputError);
+
+  // Other parameters: another file; a corrupt file is rebuilt, not trusted.
+  DifferenceParams p2 = p;
+  p2.delta = 0.2;
+  EXPECT_NE(TeachMemory::cache_file_name(seq, p2), TeachMemory::cache_file_name(seq, p));
+  EXPECT_FALSE(TeachMemory::open(seq, p2, TeachMemoryOptions{dir})->from_cache());
+  {
+    FILE* f = std::fopen(built->path().c_str(), "r+b");
+    ASSERT_TRUE(f);
+    std::fputs("garbage!", f);
+    std::fclose(f);
+  }
+  auto rebuilt = TeachMemory::open(seq, p, TeachMemoryOptions{dir});
+  EXPECT_FALSE(rebuilt->from_cache());
+  EXPECT_EQ(cv::countNonZero(rebuilt->image(3) != ref[3].image), 0);
+  std::filesystem::remove_all(dir);
+}
+
+TEST(TeachMemory, ConcurrentReadersSeeTheSameData) {
+  const SyntheticScene scene(256, 192, 600, 6);
+  SyntheticSequence seq(scene, 101, 0, 2, 0, 0.0, 0, "tm-conc");
+  auto m = TeachMemory::open(seq, DifferenceParams{});
+  std::vector<std::int64_t> sums(m->size());
+  for (size_t k = 0; k < m->size(); ++k) sums[k] = static_cast<std::int64_t>(cv::sum(m->image(k))[0]);
+  std::vector<std::thread> th;
+  std::atomic<int> bad{0};
+  for (int t = 0; t < 4; ++t)
+    th.emplace_back([&] {
+      for (int rep = 0; rep < 20; ++rep)
+        for (size_t k = 0; k < m->size(); ++k)
+          if (static_cast<std::int64_t>(cv::sum(m->image(k))[0]) != sums[k] || m->info(k).index != k) ++bad;
+    });
+  for (auto& t : th) t.join();
+  EXPECT_EQ(bad.load(), 0);
+}
+
+TEST(TeachMemory, FromImagesChecksSizes) {
+  std::vector<DifferenceImage> v(2);
+  v[0].image = cv::Mat::zeros(192, 256, CV_8UC1);
+  v[1].image = cv::Mat::zeros(100, 256, CV_8UC1);
+  EXPECT_THROW(TeachMemory::from_images(v, DifferenceParams{}), InputError);
+  v.pop_back();
+  EXPECT_EQ(TeachMemory::from_images(v, DifferenceParams{})->size(), 1u);
+}
