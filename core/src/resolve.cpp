@@ -276,6 +276,7 @@ std::shared_ptr<ResolvedGraph> resolve_graph(GraphDecl decl, const Registry& reg
   for (auto& s : g.stages) stage_names.push_back(s.name);
   std::vector<ResolvedConnection> conns;
   std::map<std::pair<std::size_t, std::size_t>, const ConnectionDecl*> input_taken;
+  std::set<std::string> attempted_inputs;
   for (auto& c : g.connections) {
     auto resolve_end = [&](const Endpoint& e, bool output, std::size_t& si, std::size_t& pi) -> bool {
       auto it = index.find(e.stage);
@@ -305,7 +306,10 @@ std::shared_ptr<ResolvedGraph> resolve_graph(GraphDecl decl, const Registry& reg
     ResolvedConnection rc{&c};
     bool ok_from = resolve_end(c.from, true, rc.from_stage, rc.from_port);
     bool ok_to = resolve_end(c.to, false, rc.to_stage, rc.to_port);
-    if (!ok_from || !ok_to) continue;
+    if (!ok_from || !ok_to) {
+      attempted_inputs.insert(c.to.str());  // already reported: do not also call the input unconnected
+      continue;
+    }
     const PortSpec& out = stages[rc.from_stage].spec->outputs()[rc.from_port];
     const PortSpec& in = stages[rc.to_stage].spec->inputs()[rc.to_port];
     if (in.type && !same_type(in.type, out.type)) {
@@ -333,7 +337,7 @@ std::shared_ptr<ResolvedGraph> resolve_graph(GraphDecl decl, const Registry& reg
       const PortSpec& p = spec->inputs()[pi];
       bool connected = input_taken.count({si, pi}) > 0;
       if (connected && !p.sampled && !input_taken[{si, pi}]->back_edge) any_joined = true;
-      if (!connected && !p.optional) {
+      if (!connected && !p.optional && !attempted_inputs.count(stages[si].decl->name + "." + p.name)) {
         std::vector<std::string> candidates;
         for (std::size_t sj = 0; sj < stages.size(); ++sj)
           if (stages[sj].spec)

@@ -6,9 +6,23 @@ target_include_directories(steering_core PUBLIC
 target_compile_options(steering_core PRIVATE ${DICHFLOW_WARNINGS})
 set_target_properties(steering_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
+# The message type the DICH localiser emits and steering.dich consumes (header only, shared with the
+# plugins that produce it: link steering_msgs, include "steering/estimate_msg.hpp").
+add_library(steering_msgs INTERFACE)
+target_include_directories(steering_msgs INTERFACE $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/stages/include>)
+target_link_libraries(steering_msgs INTERFACE dichflow_core)
+
+# The engine adapter: transform steering.dich (see README.md).
+dichflow_add_plugin(steering SOURCES stages/steering_stage.cpp LIBS steering_core steering_msgs)
+
 if(DICHFLOW_BUILD_TESTS)
   dichflow_add_gtest(steering_core_tests
     SOURCES tests/steering_tests.cpp
     LIBS steering_core
     LABELS steering)
+  dichflow_add_gtest(steering_stage_tests
+    SOURCES tests/steering_stage_tests.cpp
+    LIBS dichflow_testing steering_msgs
+    LABELS steering)
+  add_dependencies(steering_stage_tests dichflow_plugin_steering)
 endif()

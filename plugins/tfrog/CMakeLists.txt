@@ -9,6 +9,11 @@ target_link_libraries(tfrog_client PUBLIC Threads::Threads PRIVATE ${CMAKE_DL_LI
 target_compile_options(tfrog_client PRIVATE ${DICHFLOW_WARNINGS})
 set_target_properties(tfrog_client PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
+# The engine adapters: resource tfrog.robot, sink tfrog.drive, source tfrog.odometry (see README.md).
+dichflow_add_plugin(tfrog
+  SOURCES stages/plugin.cpp stages/connection.cpp stages/drive_sink.cpp stages/odometry_source.cpp
+  LIBS tfrog_client dichflow::msgs)
+
 if(DICHFLOW_BUILD_TESTS)
   # The stand-in: a shared library named exactly libypspur.so in a directory of its own, so the client
   # loads it through the same dlopen path it uses for the real library (library_path = that directory).
@@ -29,4 +34,26 @@ if(DICHFLOW_BUILD_TESTS)
   add_dependencies(tfrog_client_tests ypspur_standin)
   target_compile_definitions(tfrog_client_tests PRIVATE
     DICHFLOW_YPSPUR_STANDIN_DIR="${DICHFLOW_YPSPUR_STANDIN_DIR}")
+
+  # Graph-level tests through the engine (and one through the `dichflow` CLI with a real SIGINT).
+  dichflow_add_gtest(tfrog_stage_tests
+    SOURCES tests/tfrog_stage_tests.cpp
+    LIBS dichflow_testing ${CMAKE_DL_LIBS}
+    LABELS tfrog
+    TIMEOUT 120)
+  add_dependencies(tfrog_stage_tests ypspur_standin dichflow_plugin_tfrog dichflow_plugin_testing dichflow)
+  target_compile_definitions(tfrog_stage_tests PRIVATE
+    DICHFLOW_YPSPUR_STANDIN_DIR="${DICHFLOW_YPSPUR_STANDIN_DIR}"
+    DICHFLOW_CLI="$<TARGET_FILE:dichflow>")
+  # The CLI test drives the robot from a teleop key script (the teach set-up); skipped without teleop.
+  if(TARGET dichflow_plugin_teleop)
+    add_dependencies(tfrog_stage_tests dichflow_plugin_teleop)
+    target_compile_definitions(tfrog_stage_tests PRIVATE DICHFLOW_HAVE_TELEOP_PLUGIN=1)
+  endif()
+  # End of route: steering.dich's stop reaches the drive; skipped without the steering plugin.
+  if(TARGET dichflow_plugin_steering AND TARGET steering_msgs)
+    add_dependencies(tfrog_stage_tests dichflow_plugin_steering)
+    target_link_libraries(tfrog_stage_tests PRIVATE steering_msgs)
+    target_compile_definitions(tfrog_stage_tests PRIVATE DICHFLOW_HAVE_STEERING_PLUGIN=1)
+  endif()
 endif()
