@@ -11,3 +11,14 @@ if(DICHFLOW_BUILD_TESTS)
     LIBS extremis_core opencv_imgproc
     LABELS extremis)
 endif()
+
+# ---- Engine stage adapters: the `extremis` plugin (dichflow_extremis.so) ----------------------------------
+dichflow_add_plugin(extremis SOURCES stages/extremis_stages.cpp LIBS extremis_core dichflow::msgs)
+
+if(DICHFLOW_BUILD_TESTS)
+  dichflow_add_gtest(extremis_stage_tests
+    SOURCES stages/tests/extremis_stage_tests.cpp
+    LIBS dichflow_testing dichflow::msgs opencv_imgproc
+    LABELS extremis engine)
+  add_dependencies(extremis_stage_tests dichflow_plugin_extremis)
+endif()

@@ -42,3 +42,30 @@ if(DICHFLOW_BUILD_BENCHMARKS)
   target_compile_options(record_decode_bench PRIVATE ${DICHFLOW_WARNINGS})
   target_compile_definitions(record_decode_bench PRIVATE DICHFLOW_SHARED_DATA_DIR="${DICHFLOW_SHARED_DATA_DIR}")
 endif()
+
+# ---- Engine stage adapters: the `record` plugin (dichflow_record.so) --------------------------------------
+# record.RecordRow (stages/include/record/messages.hpp) for plugins consuming record.reader's rows.
+add_library(record_messages INTERFACE)
+target_include_directories(record_messages INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/stages/include)
+target_link_libraries(record_messages INTERFACE dichflow_core)
+
+dichflow_add_plugin(record SOURCES stages/record_stages.cpp LIBS record_core record_messages dichflow::msgs)
+
+if(DICHFLOW_BUILD_TESTS)
+  dichflow_add_gtest(record_stage_tests
+    SOURCES stages/tests/record_stage_tests.cpp
+    LIBS record_core record_messages dichflow_testing dichflow::msgs opencv_imgcodecs opencv_videoio
+    LABELS record engine
+    TIMEOUT 300)
+  add_dependencies(record_stage_tests dichflow_plugin_record dichflow)
+  # The tests drive record.writer with io.test_pattern and io.video/io.images (skipped when io is not built).
+  foreach(dep dichflow_plugin_io dichflow_plugin_testing)
+    if(TARGET ${dep})
+      add_dependencies(record_stage_tests ${dep})
+    endif()
+  endforeach()
+  if(TARGET io_headers)
+    target_link_libraries(record_stage_tests PRIVATE io_headers)
+    target_compile_definitions(record_stage_tests PRIVATE DICHFLOW_HAVE_IO_PLUGIN=1)
+  endif()
+endif()

@@ -1,0 +1,21 @@
+# Video file -> teach record (frames numbered from 0 as in the file, stamps = position in the video).
+#   dichflow run graphs/tools/import_video.yaml --set input=clip.mp4 --set output=records/clip
+# Paths given with --set are relative to the current directory.
+dichflow: 1
+name: import_video
+description: Decodes a video file (anything OpenCV's FFmpeg back end reads) into a teach record.
+variables:
+  input:               # video file (required)
+  output:              # record directory to create (required)
+  fps: 0               # nominal rate stored in record.yaml; 0 = unknown (stamps come from the video either way)
+  camera: imported video
+  overwrite: false
+stages:
+  video:
+    type: io.video
+    params: {path: "${input}"}
+  record:
+    type: record.writer
+    params: {path: "${output}", fps: "${fps}", camera: "${camera}", overwrite: "${overwrite}", metadata: "source=${input}"}
+connections:
+  - video.image -> record.image

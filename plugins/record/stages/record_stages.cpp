@@ -1,0 +1,224 @@
+// The `record` plugin: record.reader (teach record -> image + row streams) and record.writer (image stream +
+// latest command / odometry -> teach record, crash-safe frame by frame). Thin adapters over record_core.
+#include <cmath>
+#include <sstream>
+
+#include <dichflow/log.hpp>
+#include <dichflow/msgs/image.hpp>
+#include <dichflow/msgs/robot.hpp>
+#include <dichflow/plugin.hpp>
+#include <dichflow/version.hpp>
+
+#include "dichflow/record/record.hpp"
+#include "record/messages.hpp"
+
+namespace {
+
+using dichflow::Config;
+using dichflow::ProcessContext;
+using dichflow::StageSpec;
+namespace msgs = dichflow::msgs;
+namespace rec = dichflow::record;
+
+bool known(double x) { return !std::isnan(x); }
+
+class Reader : public dichflow::Stage {
+ public:
+  static StageSpec spec() {
+    StageSpec s("record.reader", "Replays a teach record (plugins/record/README.md): its frames and their table rows");
+    s.source()
+        .output<msgs::Image>("image", "the record's frames (pixels as stored); frame number = the record's frame_number, stamp = its timestamp")
+        .output<msgs::RecordRow>("row", "the frame's table row: index, frame_number, timestamp, commanded v/omega, odometry pose");
+    s.required<std::string>("path", "record directory (holding record.yaml, frames.bin, frames.csv)").path();
+    s.param<std::int64_t>("start", 0, "index of the first frame to emit (0-based position in the record)").min(0);
+    s.param<std::int64_t>("count", 0, "number of frames to emit; 0 = to the end").min(0);
+    s.param<std::int64_t>("step", 1, "emit every step-th frame").min(1);
+    s.param<bool>("verify_crc", true, "check each frame's CRC32 when reading it (~0.2 ms per 640x480 frame); a damaged frame fails the run");
+    s.param<bool>("strict", false, "refuse a record whose tail was cut by a crash instead of warning and reading what is complete");
+    return s;
+  }
+  void configure(const Config& c) override {
+    path_ = c.get<std::string>("path");
+    start_ = c.get<std::int64_t>("start");
+    count_ = c.get<std::int64_t>("count");
+    step_ = c.get<std::int64_t>("step");
+    options_.verify_crc = c.get<bool>("verify_crc");
+    options_.strict = c.get<bool>("strict");
+  }
+  void start() override {
+    reader_ = std::make_unique<rec::Reader>(rec::Reader::open(path_, options_));
+    for (auto& w : reader_->warnings()) dichflow::log_warn("record.reader " + path_ + ": " + w);
+    next_ = static_cast<std::size_t>(start_);
+    fps_ = reader_->metadata().fps > 0 ? reader_->metadata().fps : 30.0;
+    if (reader_->size() == 0) dichflow::log_warn("record.reader: record " + path_ + " has no frames");
+  }
+  bool produce(ProcessContext& ctx) override {
+    if (next_ >= reader_->size() || (count_ > 0 && emitted_ >= count_)) return false;
+    const rec::FrameRow& r = reader_->row(next_);
+    msgs::RecordRow row;
+    row.index = next_;
+    row.frame_number = r.frame_number;
+    row.timestamp = known(r.timestamp) ? r.timestamp : static_cast<double>(r.frame_number) / fps_;
+    row.v = r.v;
+    row.omega = r.omega;
+    row.has_command = known(r.v) && known(r.omega);
+    row.odom_x = r.odom_x;
+    row.odom_y = r.odom_y;
+    row.odom_theta = r.odom_theta;
+    row.has_odom = known(r.odom_x) && known(r.odom_y) && known(r.odom_theta);
+    cv::Mat img = reader_->frame(next_);  // throws RecordError(CorruptFrame) naming the frame
+    ctx.set_frame(static_cast<std::uint64_t>(r.frame_number));
+    ctx.set_stamp(row.timestamp);
+    ctx.out("image", msgs::Image{img, static_cast<std::uint64_t>(r.frame_number), row.timestamp});
+    ctx.out("row", row);
+    next_ += static_cast<std::size_t>(step_);
+    ++emitted_;
+    return true;
+  }
+  void stop() override { reader_.reset(); }
+
+ private:
+  std::string path_;
+  std::int64_t start_ = 0, count_ = 0, step_ = 1, emitted_ = 0;
+  rec::OpenOptions options_;
+  std::unique_ptr<rec::Reader> reader_;
+  std::size_t next_ = 0;
+  double fps_ = 30;
+};
+
+class Writer : public dichflow::Stage {
+ public:
+  static StageSpec spec() {
+    StageSpec s("record.writer",
+                "Writes a teach record frame by frame (thesis 4.2.1): each frame with the latest commanded velocity and odometry. Every "
+                "frame is in the files when process() returns, so a killed run (kill -9) leaves a record readable up to its last frame");
+    s.sink()
+        .input<msgs::Image>("image", "camera frames; frame number and stamp of the record row = the frame's header (the source's)")
+        .sampled_input<msgs::VelocityCommand>("command", "latest commanded velocity (any rate); row v/omega, empty until the first arrives")
+        .sampled_input<msgs::Odometry>("odometry", "latest odometry (optional); row odom_x/y/theta, empty when not connected");
+    s.required<std::string>("path", "record directory to create").path();
+    s.param<bool>("overwrite", false, "replace an existing record in that directory (false: refuse, naming it)");
+    s.param<bool>("only_while_moving", false,
+                  "keep only frames taken while the latest command moves the robot (|v| > eps or |omega| > eps, and not a stop); "
+                  "no command yet = not moving. The thesis' teach network records only while moving (4.2.1)");
+    s.param<double>("eps", 1e-3, "velocity below which the robot counts as standing (m/s for v, rad/s for omega)").min(0);
+    s.param<std::string>("camera", "", "free text naming the camera, stored in record.yaml");
+    s.param<double>("fps", 0.0, "nominal frame rate stored in record.yaml; 0 = unknown").min(0).unit("1/s");
+    s.param<bool>("sync_each_frame", false, "fdatasync both files after every frame (survives power loss, costs a disk flush per frame)");
+    s.param<std::string>("storage", "raw", "frame storage: raw (fast to read) or zstd (smaller, ~1 ms/frame to decode)").choices({"raw", "zstd"});
+    s.param<std::int64_t>("compression_level", 1, "zstd level (storage zstd only)").range(-7, 19);
+    s.param<std::string>("metadata", "", "extra key=value pairs for record.yaml's parameters, separated by ';' (e.g. \"tau=5;route=corridor\")");
+    return s;
+  }
+  void configure(const Config& c) override {
+    path_ = c.get<std::string>("path");
+    options_.overwrite = c.get<bool>("overwrite");
+    options_.sync_each_frame = c.get<bool>("sync_each_frame");
+    only_moving_ = c.get<bool>("only_while_moving");
+    eps_ = c.get<double>("eps");
+    meta_.camera = c.get<std::string>("camera");
+    meta_.fps = c.get<double>("fps");
+    meta_.frames_storage = c.get<std::string>("storage") == "zstd" ? rec::FrameStorage::ChunksZstd : rec::FrameStorage::ChunksRaw;
+    meta_.compression_level = static_cast<int>(c.get<std::int64_t>("compression_level"));
+    meta_.software_version = std::string("dichflow ") + DICHFLOW_VERSION_STRING;
+    // Provenance: every parameter of this stage as it was in force, the graph file and the caller's extras.
+    const StageSpec declared = spec();  // a named copy: iterating spec().params() would dangle
+    for (const auto& p : declared.params()) {
+      std::string v;
+      switch (p.type) {
+        case dichflow::ParamType::Bool: v = c.get_bool(p.name) ? "true" : "false"; break;
+        case dichflow::ParamType::Int: v = std::to_string(c.get_int(p.name)); break;
+        case dichflow::ParamType::Double: {
+          std::ostringstream o;
+          o.precision(17);
+          o << c.get_double(p.name);
+          v = o.str();
+          break;
+        }
+        default: v = c.get_string(p.name); break;
+      }
+      if (p.name != "metadata") meta_.parameters["writer." + p.name] = v;
+    }
+    meta_.parameters["graph_file"] = c.graph_file();
+    meta_.parameters["stage"] = c.name();
+    std::stringstream extra(c.get<std::string>("metadata"));
+    std::string item;
+    while (std::getline(extra, item, ';')) {
+      if (item.find_first_not_of(" \t") == std::string::npos) continue;
+      const auto eq = item.find('=');
+      if (eq == std::string::npos || eq == 0)
+        throw std::invalid_argument("metadata: '" + item + "' is not key=value (pairs are separated by ';')");
+      meta_.parameters[item.substr(0, eq)] = item.substr(eq + 1);
+    }
+  }
+  void start() override {
+    // Refuse an existing record before anything runs; create the record only with the first frame kept, so
+    // that a run failing at start-up (a missing input video...) leaves no empty record that the next run would
+    // then refuse to overwrite.
+    if (!options_.overwrite && rec::is_record(path_)) throw std::runtime_error(exists_message());
+  }
+  void process(ProcessContext& ctx) override {
+    const auto& img = ctx.in<msgs::Image>("image");
+    const auto* cmd = ctx.maybe<msgs::VelocityCommand>("command");
+    const auto* odo = ctx.maybe<msgs::Odometry>("odometry");
+    if (only_moving_) {
+      const bool moving = cmd && !cmd->stop && (std::abs(cmd->v) > eps_ || std::abs(cmd->omega) > eps_);
+      if (!moving) {
+        ++dropped_;
+        return;
+      }
+    }
+    rec::FrameRow row;
+    row.frame_number = static_cast<std::int64_t>(ctx.header().frame);
+    row.timestamp = ctx.header().stamp;
+    if (cmd) {
+      row.v = cmd->v;
+      row.omega = cmd->omega;
+    }
+    if (odo) {
+      row.odom_x = odo->pose.x;
+      row.odom_y = odo->pose.y;
+      row.odom_theta = odo->pose.theta;
+    }
+    if (!writer_) {
+      try {
+        writer_ = std::make_unique<rec::Writer>(rec::Writer::create(path_, meta_, options_));
+      } catch (const rec::RecordError& e) {
+        if (e.kind() == rec::ErrorKind::Exists) throw std::runtime_error(exists_message());  // appeared since start()
+        throw;
+      }
+    }
+    writer_->append(img.image, row);  // RecordError(BadInput) for a frame of another size/type: names both
+  }
+  void stop() override {
+    if (!writer_) {
+      dichflow::log_warn("record.writer: no frame " + std::string(only_moving_ && dropped_ ? "taken while moving " : "") + "arrived; no record written at " + path_);
+      return;
+    }
+    const std::size_t n = writer_->size();
+    writer_->close();  // fsync only: nothing written here is needed to read the record
+    writer_.reset();
+    dichflow::log_info("record.writer: " + path_ + ": " + std::to_string(n) + " frames" +
+                       (only_moving_ ? " (" + std::to_string(dropped_) + " taken while standing not kept)" : ""));
+  }
+
+ private:
+  std::string exists_message() const {
+    return "record " + path_ + " already exists; refusing to overwrite it (set overwrite: true on this stage, or --set STAGE.overwrite=true, "
+           "to replace it; or choose another path)";
+  }
+  std::string path_;
+  rec::Metadata meta_;
+  rec::WriterOptions options_;
+  bool only_moving_ = false;
+  double eps_ = 1e-3;
+  std::unique_ptr<rec::Writer> writer_;
+  std::uint64_t dropped_ = 0;
+};
+
+}  // namespace
+
+DICHFLOW_PLUGIN(registry, "record", "1.0.0", "Teach records: read them as image + row streams, write them crash-safely") {
+  registry.stage<Reader>();
+  registry.stage<Writer>();
+}
