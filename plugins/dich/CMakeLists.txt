@@ -31,3 +31,23 @@ if(DICHFLOW_BUILD_BENCHMARKS)
   target_link_libraries(dich_algo_bench PRIVATE dich_algo opencv_imgproc TBB::tbb)
   target_compile_options(dich_algo_bench PRIVATE ${DICHFLOW_WARNINGS})
 endif()
+
+# The engine plugin (thin stage adapters over dich_algo). It reads teach records (plugins/record) and draws
+# the report figures (plugins/plot), so it is built when those folders are part of the build.
+if("record" MATCHES "^(${DICHFLOW_PLUGIN_FILTER})$" AND "plot" MATCHES "^(${DICHFLOW_PLUGIN_FILTER})$")
+  dichflow_add_plugin(dich
+    SOURCES stages/plugin.cpp stages/dich_params.cpp stages/teach_memory_resource.cpp
+            stages/localization_stages.cpp stages/report_sink.cpp
+    LIBS dich_algo record_core plot_core dichflow::msgs)
+  target_include_directories(dichflow_plugin_dich PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/stages
+    PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/stages/include)
+  # Other plugins (steering, reports) include dich/messages.hpp through this interface target.
+  add_library(dich_messages INTERFACE)
+  target_include_directories(dich_messages INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/stages/include)
+  target_link_libraries(dich_messages INTERFACE dich_algo dichflow_core)
+  if(DICHFLOW_BUILD_TESTS)
+    dichflow_add_gtest(dich_stage_tests SOURCES stages/tests/dich_stage_tests.cpp
+      LIBS dich_messages dichflow_testing dichflow::msgs opencv_imgcodecs LABELS dich TIMEOUT 300)
+    add_dependencies(dich_stage_tests dichflow_plugin_dich dichflow_plugin_testing)
+  endif()
+endif()

@@ -86,8 +86,11 @@ connections:
   auto opt = values(h.collected<Scalar>("out_opt"));
   ASSERT_EQ(opt.size(), 50u);
   for (std::size_t i = 0; i < opt.size(); ++i) EXPECT_EQ(opt[i], i % 2 ? double(i) : 2.0 * i);
-  for (auto& s : r.stages)
-    if (s.stage == "req") EXPECT_EQ(s.skipped, 25u);
+  for (auto& s : r.stages) {
+    if (s.stage == "req") {
+      EXPECT_EQ(s.skipped, 25u);
+    }
+  }
 }
 
 TEST(Executor, LatestQueueDropsAndCounts) {

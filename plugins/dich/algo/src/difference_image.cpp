@@ -150,6 +150,11 @@ std::optional<DifferenceImage> DifferenceImageBuilder::push(const cv::Mat& frame
                      "x" + std::to_string(camera_size_.height) + " to " + std::to_string(lum.cols) + "x" +
                      std::to_string(lum.rows) + " mid-stream");
   }
+  if (params_.blur_sigma > 0.0) {
+    cv::Mat blurred;  // a new buffer, so the caller's frame is never aliased
+    cv::GaussianBlur(lum, blurred, cv::Size(0, 0), params_.blur_sigma, params_.blur_sigma, cv::BORDER_REFLECT_101);
+    lum = blurred;
+  }
   if (params_.threshold_at == ThresholdAt::j_resolution) {
     cv::Mat small;
     cv::resize(lum, small, cv::Size(params_.width, params_.height), 0, 0, cv::INTER_AREA);

@@ -29,6 +29,7 @@ void DifferenceParams::validate() const {
   if (area_levels < 0 || area_levels * tau > 255)
     fail("DifferenceParams.area_levels", "0 (auto) or in 1..255/tau so that tau*area_levels fits 8 bits",
          area_levels);
+  if (!(blur_sigma >= 0.0 && blur_sigma <= 20.0)) fail("DifferenceParams.blur_sigma", "in [0, 20]", blur_sigma);
 }
 
 std::string DifferenceParams::describe() const {
@@ -38,6 +39,7 @@ std::string DifferenceParams::describe() const {
      << ";mode=" << (mode == LogRatioMode::absolute ? "absolute" : "signed_ratio") << ";log_offset=" << log_offset
      << ";threshold_at=" << (threshold_at == ThresholdAt::camera_area_sum ? "camera_area_sum" : "j_resolution")
      << ";area_levels=" << area_levels;
+  if (blur_sigma > 0.0) os << ";blur_sigma=" << blur_sigma;  // absent when off: older cache keys stay valid
   return os.str();
 }
 

@@ -67,6 +67,10 @@ struct DifferenceParams {
   /// camera_area_sum only: J gains round(area_levels * changed fraction of the cell) per map; 0 = automatic
   /// (round(camera pixels per J cell), clamped to 1 ... 255/tau), so J stays small integers that fit 8 bits.
   int area_levels = 0;
+  /// Standard deviation (camera pixels) of a Gaussian pre-blur of the luminance before differencing; 0 = none
+  /// [default]. Against JPEG block artefacts and pixel noise of small compressed frames (corridor preset: 1.0),
+  /// which otherwise mark most textured pixels as changed.
+  double blur_sigma = 0.0;
 
   /// Throws ParameterError naming the first invalid field.
   void validate() const;

@@ -1,0 +1,131 @@
+#include "dich_params.hpp"
+
+#include <sstream>
+
+namespace dich::stages {
+
+void declare_difference(dichflow::ParamDeclarations& d) {
+  const dich::DifferenceParams def;
+  d.param<double>("delta", def.delta, "Eq. 3.2 threshold on the log luminance ratio (0.1 = a change of about 10 %)").range(0.001, 10);
+  d.param<std::int64_t>("tau", def.tau, "Eq. 3.3 camera-frame differences summed into one difference image J").range(1, 255);
+  d.param<std::int64_t>("width", def.width, "width of J (the shift unit)").range(16, 4096).unit("px");
+  d.param<std::int64_t>("height", def.height, "height of J").range(16, 4096).unit("px");
+  d.param<std::string>("mode", "absolute", "Eq. 3.1: absolute log difference (2016 code) or signed log ratio (thesis as written)")
+      .choices({"absolute", "signed"});
+  d.param<double>("log_offset", def.log_offset, "c in log(c + I), keeps black pixels finite (1 = log(1+I))").range(0, 255);
+  d.param<std::string>("threshold_at", "camera", "threshold at camera resolution then area-sum down [camera], or difference at J size [j]")
+      .choices({"camera", "j"});
+  d.param<std::int64_t>("area_levels", def.area_levels, "camera threshold only: J gain per fully changed cell and map; 0 = automatic").range(0, 255);
+}
+
+dich::DifferenceParams read_difference(const dichflow::Config& c) {
+  dich::DifferenceParams p;
+  p.delta = c.get<double>("delta");
+  p.tau = c.get<int>("tau");
+  p.width = c.get<int>("width");
+  p.height = c.get<int>("height");
+  p.mode = c.get<std::string>("mode") == "signed" ? dich::LogRatioMode::signed_ratio : dich::LogRatioMode::absolute;
+  p.log_offset = c.get<double>("log_offset");
+  p.threshold_at = c.get<std::string>("threshold_at") == "j" ? dich::ThresholdAt::j_resolution : dich::ThresholdAt::camera_area_sum;
+  p.area_levels = c.get<int>("area_levels");
+  p.validate();
+  return p;
+}
+
+void declare_aroi(dichflow::ParamDeclarations& d) {
+  const dich::AroiParams def;
+  d.param<std::int64_t>("alpha", def.alpha, "Eq. 3.4 interest point padding; aROI side l = 2*alpha + 1").range(1, 512).unit("px");
+  d.param<std::int64_t>("max_count", def.max_count, "keep at most this many aROIs per repeat J, most salient first (0 = all, thesis)").range(0, 100000);
+  d.param<double>("cutoff", def.cutoff, "keep aROIs with saliency >= cutoff * maximum saliency (0 = all positive, thesis)").range(0, 1);
+}
+
+dich::AroiParams read_aroi(const dichflow::Config& c) {
+  dich::AroiParams p;
+  p.alpha = c.get<int>("alpha");
+  p.max_count = c.get<int>("max_count");
+  p.cutoff = c.get<double>("cutoff");
+  p.validate();
+  return p;
+}
+
+void declare_pairing(dichflow::ParamDeclarations& d) {
+  const dich::SimilarityParams s;
+  const dich::PairingParams p;
+  d.param<std::int64_t>("beta", s.beta, "Eq. 3.6 neighbourhood padding: offsets -beta..beta are searched").range(0, 512).unit("px");
+  d.param<std::string>("border", "zero_pad", "scoring of neighbourhoods crossing the teach border: outside reads 0 [zero_pad], or offsets clipped [clip]")
+      .choices({"zero_pad", "clip"});
+  d.param<std::int64_t>("w_r", p.w_r, "Eq. 3.9 repeat images in the similarity map").range(2, 10000);
+  d.param<std::int64_t>("w_t", p.w_t, "Eq. 3.10 teach images in the similarity map (window centred on the prediction)").range(2, 100000);
+  d.param<double>("lambda", p.lambda, "Eq. 3.12-3.13 trend update rate").range(0, 1);
+  d.param<std::int64_t>("ransac_iterations", p.ransac_iterations, "RANSAC hypotheses per fit").range(1, 1000000);
+  d.param<double>("inlier_distance", p.inlier_distance, "RANSAC inlier distance").range(0.01, 1000).unit("teach images");
+  d.param<std::int64_t>("seed", static_cast<std::int64_t>(p.seed), "RANSAC seed (fits are reproducible for a given seed)").min(0);
+  d.param<double>("slope_min", p.slope_min, "smallest accepted trend slope (teach images per repeat image)").range(0, 100);
+  d.param<double>("slope_max", p.slope_max, "largest accepted trend slope").range(0, 100);
+  d.param<std::int64_t>("candidates_per_column", p.candidates_per_column, "trend candidate points per similarity column").range(1, 1000);
+  d.param<std::int64_t>("min_columns", p.min_columns, "repeat images before the first fit").range(2, 10000);
+  d.param<double>("min_inlier_fraction", p.min_inlier_fraction, "fraction of columns with an inlier for a consensus; below: lost").range(0, 1);
+  d.param<std::string>("initial", "start_of_route", "first trend: start at m0, b0 [start_of_route], or search the whole record [global_search, kidnapped robot]")
+      .choices({"start_of_route", "global_search"});
+  d.param<double>("initial_slope", p.initial_slope, "start_of_route: m0").range(0, 100);
+  d.param<double>("initial_intercept", p.initial_intercept, "start_of_route: b0 (teach index paired with repeat index 0)").unit("teach images");
+  d.param<std::int64_t>("global_min_columns", p.global.min_columns, "global search: repeat images needed before it is tried").range(1, 10000);
+  d.param<double>("global_min_confidence", p.global.min_confidence, "global search: accept only at or above this confidence, else report 'searching'").range(0, 1);
+  d.param<std::int64_t>("global_candidates", p.global.candidates, "global search: coarse candidates verified with the full similarity").range(1, 1000);
+  d.param<std::string>("global_slopes", "0.5,0.75,1,1.25,1.5,2,2.5,3", "global search: slopes tried by the coarse line search (comma-separated)");
+}
+
+void read_pairing(const dichflow::Config& c, dich::SimilarityParams& s, dich::PairingParams& p) {
+  s.beta = c.get<int>("beta");
+  s.border = c.get<std::string>("border") == "clip" ? dich::BorderMode::clip : dich::BorderMode::zero_pad;
+  p.w_r = c.get<int>("w_r");
+  p.w_t = c.get<int>("w_t");
+  p.lambda = c.get<double>("lambda");
+  p.ransac_iterations = c.get<int>("ransac_iterations");
+  p.inlier_distance = c.get<double>("inlier_distance");
+  p.seed = static_cast<std::uint64_t>(c.get<std::int64_t>("seed"));
+  p.slope_min = c.get<double>("slope_min");
+  p.slope_max = c.get<double>("slope_max");
+  p.candidates_per_column = c.get<int>("candidates_per_column");
+  p.min_columns = c.get<int>("min_columns");
+  p.min_inlier_fraction = c.get<double>("min_inlier_fraction");
+  p.initial = c.get<std::string>("initial") == "global_search" ? dich::InitialMode::global_search : dich::InitialMode::start_of_route;
+  p.initial_slope = c.get<double>("initial_slope");
+  p.initial_intercept = c.get<double>("initial_intercept");
+  p.global.min_columns = c.get<int>("global_min_columns");
+  p.global.min_confidence = c.get<double>("global_min_confidence");
+  p.global.candidates = c.get<int>("global_candidates");
+  p.global.slopes.clear();
+  std::stringstream ss(c.get<std::string>("global_slopes"));
+  std::string item;
+  while (std::getline(ss, item, ',')) {
+    try {
+      p.global.slopes.push_back(std::stod(item));
+    } catch (const std::exception&) {
+      throw dich::ParameterError("global_slopes: '" + item + "' is not a number (write e.g. 0.5,1,2)");
+    }
+  }
+  s.validate();
+  p.validate();
+}
+
+void declare_shift(dichflow::ParamDeclarations& d) {
+  const dich::ShiftParams s;
+  d.param<std::int64_t>("w_c", s.w_c, "Eq. 3.15 teach column width").range(1, 4096).unit("px");
+  d.param<std::int64_t>("w_r", s.w_r, "Eq. 3.16 pair likelihood vectors summed").range(1, 10000);
+  d.param<std::int64_t>("epsilon", s.epsilon, "Eq. 3.17 half width of the weighted-mean window around the previous shift").range(1, 4096).unit("px");
+  d.param<std::string>("start", "around_argmax", "first estimate's window: around the maximum [around_argmax], or the whole vector [full_range, thesis]")
+      .choices({"around_argmax", "full_range"});
+}
+
+dich::ShiftParams read_shift(const dichflow::Config& c) {
+  dich::ShiftParams s;
+  s.w_c = c.get<int>("w_c");
+  s.w_r = c.get<int>("w_r");
+  s.epsilon = c.get<int>("epsilon");
+  s.start = c.get<std::string>("start") == "full_range" ? dich::ShiftStart::full_range : dich::ShiftStart::around_argmax;
+  s.validate();
+  return s;
+}
+
+}  // namespace dich::stages

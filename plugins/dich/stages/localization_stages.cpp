@@ -1,0 +1,139 @@
+// Thin adapters from the engine to dich_algo: difference images, aROIs, pairing, shift.
+#include "localization_stages.hpp"
+
+#include <dichflow/msgs/image.hpp>
+#include <dichflow/msgs/route.hpp>
+
+#include "dich/difference_image.hpp"
+#include "dich/messages.hpp"
+#include "dich_params.hpp"
+#include "teach_memory_resource.hpp"
+
+namespace dich::stages {
+
+using dichflow::Config;
+using dichflow::ProcessContext;
+using dichflow::StageSpec;
+
+// ---------------------------------------------------------------------------------------------------------
+dichflow::StageSpec DifferenceStage::spec() {
+  StageSpec s("dich.difference_image",
+              "Camera frames -> difference images J (Eq. 3.1-3.3): luminance, log ratio, threshold delta, tau maps summed, scaled to J size");
+  s.transform()
+      .input<dichflow::msgs::Image>("image", "camera frames (8-bit BGR or grey)")
+      .output<dich::msg::Difference>("difference", "one J per tau camera-frame differences (frames tau*k ... tau*k+tau); no result in between");
+  declare_difference(s);
+  return s;
+}
+
+void DifferenceStage::configure(const Config& c) {
+  params_ = read_difference(c);
+  builder_ = std::make_unique<dich::DifferenceImageBuilder>(params_);
+  described_ = params_.describe();
+}
+
+void DifferenceStage::process(ProcessContext& ctx) {
+  const auto& img = ctx.in<dichflow::msgs::Image>("image");
+  auto j = builder_->push(img.image, img.frame, img.stamp);
+  if (!j) return;
+  dich::msg::Difference out;
+  out.j = std::move(*j);
+  out.params = described_;
+  out.camera_width = img.image.cols;
+  out.camera_height = img.image.rows;
+  ctx.out("difference", std::move(out));
+}
+
+// ---------------------------------------------------------------------------------------------------------
+dichflow::StageSpec AroiStage::spec() {
+  StageSpec s("dich.arois", "Algorithm 1: disjoint regions of interest of highest saliency, in linear time (bucket sort)");
+  s.transform()
+      .input<dich::msg::Difference>("difference", "repeat difference images")
+      .output<dich::msg::Arois>("arois", "the difference image with its aROIs, most salient first");
+  declare_aroi(s);
+  return s;
+}
+
+void AroiStage::configure(const Config& c) { params_ = read_aroi(c); }
+
+void AroiStage::process(ProcessContext& ctx) {
+  auto diff = ctx.input("difference").shared<dich::msg::Difference>();
+  dich::msg::Arois out;
+  out.arois = dich::select_arois(diff->j.image, params_);
+  out.difference = std::move(diff);
+  out.params = params_;
+  ctx.out("arois", std::move(out));
+}
+
+// ---------------------------------------------------------------------------------------------------------
+dichflow::StageSpec PairingStage::spec() {
+  StageSpec s("dich.pairing",
+              "Pairs each repeat J with a teach J: aROI similarity (Eq. 3.7-3.8) over a teach window x the last w_r repeat images, "
+              "robust trend (RANSAC + refit, Eq. 3.12-3.14)");
+  s.transform()
+      .input<dich::msg::Arois>("arois", "repeat difference images with their aROIs")
+      .output<dich::msg::Pairing>("pairing", "paired teach image, trend (m, b), confidence, lost flag, similarity column");
+  s.resource("memory", "dich.teach_memory", "the teach record's difference images");
+  declare_pairing(s);
+  return s;
+}
+
+void PairingStage::configure(const Config& c) {
+  memory_ = c.resource<TeachMemoryResource>("memory");
+  read_pairing(c, similarity_, pairing_);
+}
+
+void PairingStage::process(ProcessContext& ctx) {
+  const auto& in = ctx.in<dich::msg::Arois>("arois");
+  if (!tracker_) {
+    if (in.difference->params != memory_->params().describe())
+      throw std::runtime_error("repeat difference images were made with [" + in.difference->params +
+                               "] but the teach memory with [" + memory_->params().describe() +
+                               "]: give dich.difference_image and dich.teach_memory the same parameters");
+    tracker_ = std::make_unique<dich::PairingTracker>(memory_->memory(), in.params, similarity_, pairing_);
+  }
+  dich::msg::Pairing out;
+  out.result = tracker_->push(in.difference->j);
+  out.repeat = in.difference;
+  out.teach_count = static_cast<std::int64_t>(memory_->memory()->size());
+  ctx.out("pairing", std::move(out));
+}
+
+// ---------------------------------------------------------------------------------------------------------
+dichflow::StageSpec ShiftStage::spec() {
+  StageSpec s("dich.shift",
+              "Horizontal shift between paired teach and repeat J's (Eq. 3.15-3.17): column NCC summed over the last w_r pairs, windowed weighted mean");
+  s.transform()
+      .input<dich::msg::Pairing>("pairing", "pairings from dich.pairing")
+      .output<dich::msg::Shift>("shift", "shift h in J pixels (+ = repeat content to the right) and its likelihood vector; none while not localized")
+      .output<dichflow::msgs::LocalizationEstimate>("estimate", "teach index, shift, confidence and lost flag, for steering (every J)");
+  s.resource("memory", "dich.teach_memory", "the teach record's difference images");
+  declare_shift(s);
+  return s;
+}
+
+void ShiftStage::configure(const Config& c) {
+  memory_ = c.resource<TeachMemoryResource>("memory");
+  estimator_ = std::make_unique<dich::ShiftEstimator>(read_shift(c));
+}
+
+void ShiftStage::process(ProcessContext& ctx) {
+  const auto& p = ctx.in<dich::msg::Pairing>("pairing");
+  dichflow::msgs::LocalizationEstimate est;
+  est.teach_index = p.result.teach_index;
+  est.teach_count = p.teach_count;
+  est.confidence = p.result.confidence;
+  est.stamp = p.repeat->j.last_stamp;
+  est.lost = p.result.lost || !p.result.localized;
+  if (p.result.localized) {
+    dich::msg::Shift s;
+    s.result = estimator_->push(memory_->memory()->image(static_cast<size_t>(p.result.teach_index)), p.repeat->j.image);
+    s.repeat_index = p.result.repeat_index;
+    s.teach_index = p.result.teach_index;
+    est.shift_px = s.result.h;
+    ctx.out("shift", std::move(s));
+  }
+  ctx.out("estimate", est);
+}
+
+}  // namespace dich::stages

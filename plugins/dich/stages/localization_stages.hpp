@@ -1,0 +1,62 @@
+#pragma once
+
+#include <memory>
+#include <string>
+
+#include <dichflow/stage.hpp>
+
+#include "dich/difference_image.hpp"
+#include "dich/pairing.hpp"
+#include "dich/shift.hpp"
+
+namespace dich::stages {
+
+class TeachMemoryResource;
+
+class DifferenceStage : public dichflow::Stage {
+ public:
+  static dichflow::StageSpec spec();
+  void configure(const dichflow::Config& c) override;
+  void process(dichflow::ProcessContext& ctx) override;
+
+ private:
+  dich::DifferenceParams params_;
+  std::unique_ptr<dich::DifferenceImageBuilder> builder_;
+  std::string described_;
+};
+
+class AroiStage : public dichflow::Stage {
+ public:
+  static dichflow::StageSpec spec();
+  void configure(const dichflow::Config& c) override;
+  void process(dichflow::ProcessContext& ctx) override;
+
+ private:
+  dich::AroiParams params_;
+};
+
+class PairingStage : public dichflow::Stage {
+ public:
+  static dichflow::StageSpec spec();
+  void configure(const dichflow::Config& c) override;
+  void process(dichflow::ProcessContext& ctx) override;
+
+ private:
+  std::shared_ptr<TeachMemoryResource> memory_;
+  dich::SimilarityParams similarity_;
+  dich::PairingParams pairing_;
+  std::unique_ptr<dich::PairingTracker> tracker_;
+};
+
+class ShiftStage : public dichflow::Stage {
+ public:
+  static dichflow::StageSpec spec();
+  void configure(const dichflow::Config& c) override;
+  void process(dichflow::ProcessContext& ctx) override;
+
+ private:
+  std::shared_ptr<TeachMemoryResource> memory_;
+  std::unique_ptr<dich::ShiftEstimator> estimator_;
+};
+
+}  // namespace dich::stages

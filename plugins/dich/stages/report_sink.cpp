@@ -1,0 +1,313 @@
+// dich.report: the offline outputs of a repeat run — estimates CSV (written as it goes), similarity and shift
+// maps in the thesis layout, and, with ground truth, the pairing and shift errors.
+#include "report_sink.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <sstream>
+
+#include <dichflow/log.hpp>
+#include <dichflow/plot/plot.hpp>
+
+#include "dich/messages.hpp"
+#include "teach_memory_resource.hpp"
+
+namespace fs = std::filesystem;
+
+namespace dich::stages {
+
+namespace {
+
+std::vector<std::string> split_csv(const std::string& line) {
+  std::vector<std::string> out;
+  std::stringstream ss(line);
+  std::string item;
+  while (std::getline(ss, item, ',')) {
+    item.erase(std::remove_if(item.begin(), item.end(), [](char c) { return c == '\r' || c == ' ' || c == '"'; }), item.end());
+    out.push_back(item);
+  }
+  return out;
+}
+
+double to_number(const std::string& s, const std::string& file, int line) {
+  try {
+    std::size_t used = 0;
+    double v = std::stod(s, &used);
+    if (used == s.size()) return v;
+  } catch (const std::exception&) {
+  }
+  throw std::runtime_error(file + ":" + std::to_string(line) + ": '" + s + "' is not a number");
+}
+
+}  // namespace
+
+std::vector<GroundTruthRow> load_route_ground_truth(const std::string& file, int j_width) {
+  std::ifstream in(file);
+  if (!in) throw std::runtime_error("cannot open ground truth " + file + (fs::exists(file) ? " (permissions?)" : ": no such file"));
+  std::string header;
+  std::getline(in, header);
+  const auto cols = split_csv(header);
+  auto col = [&](const std::string& name) -> int {
+    auto it = std::find(cols.begin(), cols.end(), name);
+    return it == cols.end() ? -1 : static_cast<int>(it - cols.begin());
+  };
+  enum { Tool, Ranges, Sim } kind;
+  int c_repeat, c_teach_lo, c_teach_hi, c_shift = -1, c_width = -1;
+  if (col("teach_frame") >= 0 && col("repeat_frame") >= 0) {
+    kind = Tool;
+    c_repeat = col("repeat_frame");
+    c_teach_lo = c_teach_hi = col("teach_frame");
+    c_shift = col("shift_px");
+    c_width = col("image_width");
+  } else if (col("query_index") >= 0 && col("first_ref_index") >= 0 && col("last_ref_index") >= 0) {
+    kind = Ranges;
+    c_repeat = col("query_index");
+    c_teach_lo = col("first_ref_index");
+    c_teach_hi = col("last_ref_index");
+  } else if (col("teach_frame") >= 0 && col("frame") >= 0) {
+    kind = Sim;
+    c_repeat = col("frame");
+    c_teach_lo = c_teach_hi = col("teach_frame");
+    c_shift = col("expected_shift_px");
+  } else {
+    throw std::runtime_error("ground truth " + file + ": unknown columns '" + header +
+                             "'; expected teach_frame,repeat_frame,shift_px,image_width (ground-truth tool), "
+                             "query_index,first_ref_index,last_ref_index (ranges), or frame,...,teach_frame,...,expected_shift_px (simulator)");
+  }
+  std::vector<GroundTruthRow> rows;
+  std::string line;
+  int n = 1;
+  while (std::getline(in, line)) {
+    ++n;
+    if (line.empty() || line[0] == '#') continue;
+    auto f = split_csv(line);
+    const int need = std::max({c_repeat, c_teach_lo, c_teach_hi, c_shift, c_width});
+    if (static_cast<int>(f.size()) <= need) throw std::runtime_error(file + ":" + std::to_string(n) + ": expected " + std::to_string(need + 1) + " columns");
+    GroundTruthRow r;
+    r.repeat_frame = to_number(f[c_repeat], file, n);
+    r.teach_first = to_number(f[c_teach_lo], file, n);
+    r.teach_last = to_number(f[c_teach_hi], file, n);
+    r.range = kind == Ranges;
+    if (c_shift >= 0 && !f[c_shift].empty()) {
+      double s = to_number(f[c_shift], file, n);
+      if (kind == Tool && c_width >= 0) s *= static_cast<double>(j_width) / to_number(f[c_width], file, n);  // camera px -> J px
+      r.shift = s;
+    }
+    rows.push_back(r);
+  }
+  std::sort(rows.begin(), rows.end(), [](auto& a, auto& b) { return a.repeat_frame < b.repeat_frame; });
+  if (rows.empty()) throw std::runtime_error("ground truth " + file + " has no rows");
+  return rows;
+}
+
+dichflow::StageSpec ReportSink::spec() {
+  dichflow::StageSpec s("dich.report",
+                        "Offline repeat outputs: estimates CSV, similarity and shift maps (thesis Figs 5.3/5.4), and errors against ground truth");
+  s.sink()
+      .input<dich::msg::Pairing>("pairing", "from dich.pairing")
+      .optional_input<dich::msg::Shift>("shift", "from dich.shift (absent while not localized)");
+  s.resource("memory", "dich.teach_memory", "the teach memory (for teach camera frames)");
+  s.required<std::string>("output", "output directory (created): estimates.csv, similarity_map.png, shift_map.png, summary.yaml").path();
+  s.param<std::string>("ground_truth", "",
+                       "optional CSV: ground-truth tool (teach_frame,repeat_frame,shift_px,image_width), ranges "
+                       "(query_index,first_ref_index,last_ref_index) or simulator (frame,...,teach_frame,...,expected_shift_px); camera frames")
+      .path();
+  s.param<double>("pairing_tolerance", 2.0, "a pairing within this many teach images of the truth counts as correct").min(0).unit("teach images");
+  s.param<double>("shift_tolerance", 4.0, "a shift within this many pixels of the truth counts as correct").min(0).unit("J px");
+  s.param<std::string>("title", "", "figure title (default: the output directory's name)");
+  s.param<bool>("plots", true, "write the map PNGs at the end");
+  return s;
+}
+
+void ReportSink::configure(const dichflow::Config& c) {
+  memory_ = c.resource<TeachMemoryResource>("memory");
+  out_dir_ = c.get<std::string>("output");
+  gt_file_ = c.get<std::string>("ground_truth");
+  pair_tol_ = c.get<double>("pairing_tolerance");
+  shift_tol_ = c.get<double>("shift_tolerance");
+  title_ = c.get<std::string>("title");
+  plots_ = c.get<bool>("plots");
+  if (title_.empty()) title_ = fs::path(out_dir_).filename().string();
+  if (!gt_file_.empty()) gt_ = load_route_ground_truth(gt_file_, memory_->params().width);
+}
+
+void ReportSink::start() {
+  fs::create_directories(out_dir_);
+  csv_.open(fs::path(out_dir_) / "estimates.csv");
+  if (!csv_) throw std::runtime_error("cannot write " + (fs::path(out_dir_) / "estimates.csv").string());
+  csv_ << "repeat_index,repeat_first_frame,repeat_last_frame,repeat_stamp,status,localized,lost,teach_index,teach_first_frame,teach_last_frame,"
+          "m,b,confidence,shift_px,shift_valid,gt_teach_index,gt_shift_px\n";
+}
+
+// Fractional teach J index of a teach camera frame: J k is placed at the middle of its frame range.
+double ReportSink::teach_index_of_frame(double frame) const {
+  const auto& mem = *memory_->memory();
+  const std::size_t n = mem.size();
+  auto centre = [&](std::size_t k) {
+    auto i = mem.info(k);
+    return 0.5 * (static_cast<double>(i.first_frame) + static_cast<double>(i.last_frame));
+  };
+  if (frame <= centre(0)) return (frame - centre(0)) / std::max(1.0, centre(std::min<std::size_t>(1, n - 1)) - centre(0) + 1e-9 * 0);
+  std::size_t lo = 0, hi = n - 1;
+  if (frame >= centre(hi)) return static_cast<double>(hi) + (frame - centre(hi)) / std::max(1.0, centre(hi) - centre(hi > 0 ? hi - 1 : 0));
+  while (hi - lo > 1) {
+    std::size_t mid = (lo + hi) / 2;
+    (centre(mid) <= frame ? lo : hi) = mid;
+  }
+  return static_cast<double>(lo) + (frame - centre(lo)) / (centre(hi) - centre(lo));
+}
+
+// Ground truth at a repeat camera frame: interpolated between rows, never extrapolated.
+std::optional<GroundTruthRow> ReportSink::truth_at(double repeat_frame) const {
+  if (gt_.empty() || repeat_frame < gt_.front().repeat_frame || repeat_frame > gt_.back().repeat_frame) return std::nullopt;
+  auto it = std::lower_bound(gt_.begin(), gt_.end(), repeat_frame, [](auto& r, double f) { return r.repeat_frame < f; });
+  if (it->repeat_frame == repeat_frame || it == gt_.begin()) return *it;
+  const auto& a = *(it - 1);
+  const auto& b = *it;
+  if (a.range) return std::abs(repeat_frame - a.repeat_frame) <= std::abs(b.repeat_frame - repeat_frame) ? a : b;
+  const double t = (repeat_frame - a.repeat_frame) / (b.repeat_frame - a.repeat_frame);
+  GroundTruthRow r = a;
+  r.repeat_frame = repeat_frame;
+  r.teach_first = a.teach_first + t * (b.teach_first - a.teach_first);
+  r.teach_last = a.teach_last + t * (b.teach_last - a.teach_last);
+  if (a.shift && b.shift) r.shift = *a.shift + t * (*b.shift - *a.shift);
+  return r;
+}
+
+void ReportSink::process(dichflow::ProcessContext& ctx) {
+  const auto& p = ctx.in<dich::msg::Pairing>("pairing");
+  const dich::msg::Shift* s = ctx.maybe<dich::msg::Shift>("shift");
+  const auto& r = p.result;
+  Row row;
+  row.j = static_cast<double>(r.repeat_index);
+  row.localized = r.localized;
+  row.lost = r.lost;
+  row.teach_index = static_cast<double>(r.teach_index);
+  row.teach_first = static_cast<double>(r.teach.first_frame);
+  row.teach_last = static_cast<double>(r.teach.last_frame);
+  const double repeat_mid = 0.5 * (static_cast<double>(p.repeat->j.first_frame) + static_cast<double>(p.repeat->j.last_frame));
+  if (auto gt = truth_at(repeat_mid)) {
+    row.has_gt = true;
+    row.gt_range = gt->range;
+    row.gt_first = gt->teach_first;
+    row.gt_last = gt->teach_last;
+    row.gt_index = teach_index_of_frame(0.5 * (gt->teach_first + gt->teach_last));
+    if (gt->shift) row.gt_shift = *gt->shift;
+  }
+  if (s) {
+    row.has_shift = true;
+    row.shift = s->result.h;
+    MapColumnData sc;
+    sc.x = row.j;
+    sc.first_y = -s->result.max_shift;
+    sc.values.assign(s->result.likelihood.begin(), s->result.likelihood.end());
+    shift_columns_.push_back(std::move(sc));
+  }
+  MapColumnData col;
+  col.x = row.j;
+  col.first_y = static_cast<double>(r.window_first);
+  col.values.assign(r.similarity.begin(), r.similarity.end());
+  sim_columns_.push_back(std::move(col));
+  rows_.push_back(row);
+
+  auto num = [](double v) {
+    std::ostringstream o;
+    o << std::setprecision(8) << v;
+    return o.str();
+  };
+  csv_ << r.repeat_index << ',' << p.repeat->j.first_frame << ',' << p.repeat->j.last_frame << ',' << num(p.repeat->j.last_stamp) << ','
+       << dich::to_string(r.status) << ',' << r.localized << ',' << r.lost << ',' << r.teach_index << ','
+       << (r.localized ? std::to_string(r.teach.first_frame) : "") << ',' << (r.localized ? std::to_string(r.teach.last_frame) : "") << ','
+       << num(r.m) << ',' << num(r.b) << ',' << num(r.confidence) << ',' << (s ? num(s->result.h) : "") << ',' << (s ? s->result.valid : 0)
+       << ',' << (row.has_gt ? num(row.gt_index) : "") << ',' << (row.has_gt && !std::isnan(row.gt_shift) ? num(row.gt_shift) : "") << '\n';
+  csv_.flush();
+}
+
+ReportSummary ReportSink::summarize() const {
+  ReportSummary m;
+  m.repeat_images = rows_.size();
+  double pair_abs = 0, shift_abs = 0;
+  for (auto& r : rows_) {
+    if (r.localized) ++m.localized;
+    if (r.lost) ++m.lost;
+    if (!r.has_gt) continue;
+    ++m.with_truth;
+    if (!r.localized) continue;  // counted as wrong: no pairing
+    if (r.gt_range) {
+      if (r.teach_last >= r.gt_first && r.teach_first <= r.gt_last) ++m.pairing_correct;
+    } else {
+      const double e = r.teach_index - r.gt_index;
+      pair_abs += std::abs(e);
+      ++m.pairing_evaluated;
+      if (std::abs(e) <= pair_tol_) ++m.pairing_correct;
+    }
+    if (r.has_shift && !std::isnan(r.gt_shift)) {
+      const double e = r.shift - r.gt_shift;
+      shift_abs += std::abs(e);
+      ++m.shift_evaluated;
+      if (std::abs(e) <= shift_tol_) ++m.shift_correct;
+    }
+  }
+  m.pairing_mae = m.pairing_evaluated ? pair_abs / m.pairing_evaluated : NAN;
+  m.shift_mae = m.shift_evaluated ? shift_abs / m.shift_evaluated : NAN;
+  m.pairing_fraction = m.with_truth ? static_cast<double>(m.pairing_correct) / m.with_truth : NAN;
+  m.shift_fraction = m.shift_evaluated ? static_cast<double>(m.shift_correct) / m.shift_evaluated : NAN;
+  return m;
+}
+
+void ReportSink::stop() {
+  if (!csv_.is_open()) return;
+  csv_.close();
+  const ReportSummary m = summarize();
+  std::ostringstream y;
+  y << std::setprecision(6);
+  y << "# dich.report summary: indices count difference images (J); shift in J pixels (+ = repeat content to the right)\n";
+  y << "repeat_images: " << m.repeat_images << "\nlocalized: " << m.localized << "\nlost: " << m.lost << "\n";
+  y << "teach_images: " << memory_->memory()->size() << "\n";
+  if (!gt_file_.empty()) {
+    y << "ground_truth: \"" << gt_file_ << "\"\nwith_truth: " << m.with_truth << "\n";
+    y << "pairing_tolerance: " << pair_tol_ << "\npairing_correct: " << m.pairing_correct << "\npairing_fraction: " << m.pairing_fraction << "\n";
+    if (m.pairing_evaluated) y << "pairing_mae: " << m.pairing_mae << "\n";
+    if (m.shift_evaluated)
+      y << "shift_tolerance: " << shift_tol_ << "\nshift_mae: " << m.shift_mae << "\nshift_fraction: " << m.shift_fraction << "\n";
+  }
+  std::ofstream(fs::path(out_dir_) / "summary.yaml") << y.str();
+  std::string one_line = "dich.report: " + std::to_string(m.repeat_images) + " repeat images, " + std::to_string(m.localized) + " localized";
+  if (!gt_file_.empty()) {
+    std::ostringstream o;
+    o << std::setprecision(3) << "; pairing within " << pair_tol_ << ": " << m.pairing_fraction;
+    if (m.pairing_evaluated) o << " (MAE " << m.pairing_mae << " images)";
+    if (m.shift_evaluated) o << "; shift MAE " << m.shift_mae << " px";
+    one_line += o.str();
+  }
+  dichflow::log_info(one_line + " -> " + out_dir_);
+  if (!plots_) return;
+
+  namespace plot = dichflow::plot;
+  plot::MapPlot sim = plot::similarity_map_defaults();
+  sim.title = title_ + ": similarity map";
+  for (auto& c : sim_columns_) sim.columns.push_back({c.x, c.first_y, 1.0, std::vector<double>(c.values.begin(), c.values.end())});
+  plot::MapPlot sh = plot::shift_map_defaults();
+  sh.title = title_ + ": shift map";
+  for (auto& c : shift_columns_) sh.columns.push_back({c.x, c.first_y, 1.0, std::vector<double>(c.values.begin(), c.values.end())});
+  double gt_shift_span = 0;
+  for (auto& r : rows_) {
+    sim.estimate.push_back({r.j, r.localized ? r.teach_index : NAN});
+    sim.ground_truth.push_back({r.j, r.has_gt ? r.gt_index : NAN});
+    sh.estimate.push_back({r.j, r.has_shift ? r.shift : NAN});
+    sh.ground_truth.push_back({r.j, r.has_gt && !std::isnan(r.gt_shift) ? r.gt_shift : NAN});
+    if (r.has_shift) gt_shift_span = std::max(gt_shift_span, std::abs(r.shift));
+    if (r.has_gt && !std::isnan(r.gt_shift)) gt_shift_span = std::max(gt_shift_span, std::abs(r.gt_shift));
+  }
+  // Show the shifts that matter, not the whole +-(width - w_c) likelihood range.
+  const double span = std::max(16.0, std::ceil(gt_shift_span * 1.5 / 8) * 8);
+  sh.y_min = -span;
+  sh.y_max = span;
+  plot::save_png((fs::path(out_dir_) / "similarity_map.png").string(), plot::render_map(sim).image);
+  if (!sh.columns.empty()) plot::save_png((fs::path(out_dir_) / "shift_map.png").string(), plot::render_map(sh).image);
+}
+
+}  // namespace dich::stages

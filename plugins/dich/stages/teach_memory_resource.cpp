@@ -1,0 +1,91 @@
+#include "teach_memory_resource.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <unistd.h>
+#include <filesystem>
+
+#include <dichflow/log.hpp>
+#include <dichflow/record/record.hpp>
+
+#include "dich/evaluation.hpp"
+#include "dich_params.hpp"
+
+namespace fs = std::filesystem;
+
+namespace dich::stages {
+
+namespace {
+
+// A teach record (plugins/record) as the frame sequence the teach memory reads.
+class RecordSequence : public dich::FrameSequence {
+ public:
+  explicit RecordSequence(const std::string& dir) : reader_(dichflow::record::Reader::open(dir)) {
+    for (auto& w : reader_.warnings()) dichflow::log_warn("teach record " + dir + ": " + w);
+    identity_ = "record:" + fs::weakly_canonical(dir).string() + ":" + std::to_string(reader_.size()) + ":" +
+                reader_.metadata().created;
+  }
+  size_t size() const override { return reader_.size(); }
+  cv::Mat frame(size_t i) const override { return reader_.frame(i); }
+  std::uint64_t frame_number(size_t i) const override {
+    const auto f = reader_.row(i).frame_number;
+    return f >= 0 ? static_cast<std::uint64_t>(f) : i;
+  }
+  double stamp(size_t i) const override {
+    const double t = reader_.row(i).timestamp;
+    return std::isnan(t) ? static_cast<double>(i) / 30.0 : t;
+  }
+  std::string identity() const override { return identity_; }
+
+ private:
+  dichflow::record::Reader reader_;
+  std::string identity_;
+};
+
+}  // namespace
+
+dichflow::ResourceSpec TeachMemoryResource::spec() {
+  dichflow::ResourceSpec s("dich.teach_memory",
+                           "A teach record's difference images, computed once (cached beside the record) and shared by pairing and shift");
+  s.required<std::string>("record", "teach record directory (plugins/record format) or a folder of images (sorted by name)").path();
+  s.param<std::string>("cache_dir", "", "where to keep the difference-image cache; empty = <record>/dich-cache (or ~/.cache when read-only)").path();
+  s.param<double>("fps", 30.0, "image folders only: frame rate for timestamps").range(0.001, 10000).unit("Hz");
+  s.param<bool>("rebuild", false, "recompute the difference images even when a valid cache exists");
+  declare_difference(s);
+  return s;
+}
+
+void TeachMemoryResource::configure(const dichflow::Config& c) {
+  params_ = read_difference(c);
+  source_ = c.get<std::string>("record");
+  std::error_code ec;
+  if (!fs::exists(source_, ec)) throw std::runtime_error("teach record " + source_ + " does not exist");
+  std::unique_ptr<dich::FrameSequence> seq;
+  if (dichflow::record::is_record(source_)) seq = std::make_unique<RecordSequence>(source_);
+  else if (fs::is_directory(source_, ec)) seq = std::make_unique<dich::ImageFolderSequence>(source_, c.get<double>("fps"));
+  else throw std::runtime_error(source_ + " is neither a teach record (no record.yaml) nor a folder of images");
+  if (seq->size() < static_cast<size_t>(params_.tau) + 1)
+    throw std::runtime_error("teach record " + source_ + " has " + std::to_string(seq->size()) + " frames; at least tau + 1 = " +
+                             std::to_string(params_.tau + 1) + " are needed for one difference image");
+  dich::TeachMemoryOptions opt;
+  std::string cache = c.get<std::string>("cache_dir");
+  if (cache.empty()) {
+    cache = (fs::path(source_) / "dich-cache").string();
+    fs::create_directories(cache, ec);
+    if (ec || access(cache.c_str(), W_OK) != 0) {
+      const char* home = std::getenv("HOME");
+      cache = (fs::path(home ? home : "/tmp") / ".cache" / "dichflow" / "dich").string();
+      fs::create_directories(cache, ec);
+    }
+  }
+  opt.cache_dir = cache;
+  opt.rebuild = c.get<bool>("rebuild");
+  const auto t0 = std::chrono::steady_clock::now();
+  memory_ = dich::TeachMemory::open(*seq, params_, opt);
+  const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  dichflow::log_info("teach memory: " + std::to_string(memory_->size()) + " difference images from " + source_ + " (" +
+                     (memory_->from_cache() ? "cache" : "computed") + ", " + std::to_string(static_cast<int>(ms)) + " ms, " +
+                     std::to_string(memory_->bytes_per_image() / 1024) + " KiB each)");
+}
+
+}  // namespace dich::stages

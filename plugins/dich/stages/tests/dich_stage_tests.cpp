@@ -1,0 +1,148 @@
+// The DICH stages through the engine: perception subgraph on synthetic video, report outputs, errors.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include <opencv2/imgcodecs.hpp>
+
+#include <dichflow/msgs/image.hpp>
+#include <dichflow/msgs/route.hpp>
+#include <dichflow/testing.hpp>
+
+#include "dich/messages.hpp"
+#include "dich/synthetic.hpp"
+
+namespace fs = std::filesystem;
+using dichflow::msgs::Image;
+using dichflow::msgs::LocalizationEstimate;
+
+namespace {
+
+const std::string kPerception = std::string(DICHFLOW_SOURCE_DIR) + "/graphs/dich/perception.yaml";
+
+class DichStages : public ::testing::Test {
+ protected:
+  fs::path dir = fs::temp_directory_path() / ("dich_stages_" + std::to_string(::getpid()));
+  dich::SyntheticScene scene{320, 240, 4000, 7};
+  void SetUp() override {
+    fs::create_directories(dir / "teach");
+    dich::SyntheticSequence teach(scene, 241, 0, 6);
+    for (size_t i = 0; i < teach.size(); ++i) {
+      char name[32];
+      std::snprintf(name, sizeof name, "%06zu.png", i);
+      cv::imwrite((dir / "teach" / name).string(), teach.frame(i));
+    }
+  }
+  void TearDown() override { fs::remove_all(dir); }
+
+  std::vector<Image> repeat(size_t frames, int start, int speed, int lateral) {
+    dich::SyntheticSequence seq(scene, frames, start, speed, lateral);
+    std::vector<Image> out;
+    for (size_t i = 0; i < seq.size(); ++i) out.push_back({seq.frame(i), i, i / 30.0});
+    return out;
+  }
+
+  std::string graph(const std::string& extra_with = "") {
+    return "resources:\n  teach_memory:\n    type: dich.teach_memory\n    params: {record: " + (dir / "teach").string() +
+           ", tau: 5, width: 160, height: 120}\n"
+           "include:\n  - file: " + kPerception + "\n    as: dich\n    with: {tau: 5, width: 160, height: 120, alpha: 8, beta: 8, w_t: 20, w_r: 10" +
+           extra_with + "}\n"
+           "stages:\n  frames: {type: t.frames}\n  out: {type: t.estimates}\n"
+           "  report: {type: dich.report, params: {memory: teach_memory, output: " + (dir / "report").string() + "}}\n"
+           "connections:\n  - frames.out -> dich.image\n  - dich.estimate -> out.in\n  - dich.pairing -> report.pairing\n  - dich.shift -> report.shift\n";
+  }
+};
+
+TEST_F(DichStages, RepeatEqualsTeachPairsOnTheDiagonalWithZeroShift) {
+  dichflow::testing::GraphHarness h;
+  h.source<Image>("t.frames", repeat(241, 0, 6, 0));
+  h.sink<LocalizationEstimate>("t.estimates");
+  auto r = h.run_string(graph());
+  ASSERT_TRUE(r.ok()) << r.error;
+  auto est = h.collected<LocalizationEstimate>("out");
+  ASSERT_EQ(est.size(), 48u) << "one estimate per difference image: 240 differences / tau 5";
+  int on_diagonal = 0;
+  for (size_t j = 0; j < est.size(); ++j) {
+    EXPECT_EQ(est[j].teach_count, 48);
+    if (!est[j].lost && std::abs(est[j].teach_index - static_cast<std::int64_t>(j)) <= 1) ++on_diagonal;
+  }
+  EXPECT_GE(on_diagonal, 45);
+  EXPECT_NEAR(est.back().shift_px, 0.0, 1.0);
+  // The report wrote its files.
+  EXPECT_TRUE(fs::exists(dir / "report" / "estimates.csv"));
+  EXPECT_TRUE(fs::exists(dir / "report" / "similarity_map.png"));
+  EXPECT_TRUE(fs::exists(dir / "report" / "shift_map.png"));
+  std::ifstream csv(dir / "report" / "estimates.csv");
+  std::string line;
+  int lines = 0;
+  while (std::getline(csv, line)) ++lines;
+  EXPECT_EQ(lines, 49);
+}
+
+TEST_F(DichStages, LateralOffsetGivesShiftOfTheRightSign) {
+  dichflow::testing::GraphHarness h;
+  // lateral +20 camera px: content appears 20 px to the right = 10 J px at 160/320.
+  h.source<Image>("t.frames", repeat(241, 0, 6, 20));
+  h.sink<LocalizationEstimate>("t.estimates");
+  auto r = h.run_string(graph());
+  ASSERT_TRUE(r.ok()) << r.error;
+  auto est = h.collected<LocalizationEstimate>("out");
+  ASSERT_FALSE(est.empty());
+  EXPECT_NEAR(est.back().shift_px, 10.0, 1.5);
+}
+
+TEST_F(DichStages, GlobalSearchFindsAStartInTheMiddle) {
+  dichflow::testing::GraphHarness h;
+  // The repeat run starts 100 camera frames (20 teach J's) into the route.
+  h.source<Image>("t.frames", repeat(121, 600, 6, 0));
+  h.sink<LocalizationEstimate>("t.estimates");
+  auto r = h.run_string(graph(", initial: global_search"));
+  ASSERT_TRUE(r.ok()) << r.error;
+  auto est = h.collected<LocalizationEstimate>("out");
+  ASSERT_EQ(est.size(), 24u);
+  const auto& last = est.back();
+  EXPECT_FALSE(last.lost);
+  EXPECT_NEAR(static_cast<double>(last.teach_index), 20.0 + 23.0, 2.0);
+}
+
+TEST_F(DichStages, MismatchedDifferenceParametersAreRefused) {
+  dichflow::testing::GraphHarness h;
+  h.source<Image>("t.frames", repeat(30, 0, 6, 0));
+  h.sink<LocalizationEstimate>("t.estimates");
+  std::string g = graph();
+  g.replace(g.find("with: {tau: 5"), 13, "with: {tau: 4");
+  auto r = h.run_string(g);
+  EXPECT_FALSE(r.ok());
+  EXPECT_NE(r.error.find("give dich.difference_image and dich.teach_memory the same parameters"), std::string::npos) << r.error;
+}
+
+TEST_F(DichStages, MissingTeachRecordNamesIt) {
+  dichflow::testing::GraphHarness h;
+  h.source<Image>("t.frames", repeat(10, 0, 6, 0));
+  h.sink<LocalizationEstimate>("t.estimates");
+  std::string g = graph();
+  g.replace(g.find((dir / "teach").string()), (dir / "teach").string().size(), (dir / "nope").string());
+  auto r = h.run_string(g);
+  EXPECT_FALSE(r.ok());
+  EXPECT_NE(r.error.find("resource 'teach_memory' (dich.teach_memory) failed to load: teach record " + (dir / "nope").string() + " does not exist"),
+            std::string::npos) << r.error;
+}
+
+TEST(DichInspect, EveryParameterHasADoc) {
+  dichflow::Engine e;
+  e.load_search_path();
+  for (auto type : {"dich.difference_image", "dich.arois", "dich.pairing", "dich.shift", "dich.report"}) {
+    const auto* s = e.find_stage(type);
+    ASSERT_NE(s, nullptr) << type;
+    for (auto& p : s->params()) EXPECT_FALSE(p.doc.empty()) << type << "." << p.name;
+  }
+  const auto* m = e.find_resource("dich.teach_memory");
+  ASSERT_NE(m, nullptr);
+  EXPECT_NE(m->find_param("tau"), nullptr);
+  std::string text = dichflow::describe_stage(*e.find_stage("dich.pairing"), false);
+  EXPECT_NE(text.find("w_t (int)  default: 50"), std::string::npos) << text;
+  EXPECT_NE(text.find("lambda (double)  default: 0.98"), std::string::npos) << text;
+}
+
+}  // namespace
