@@ -50,6 +50,7 @@ int main(int argc, char** argv) {
   lp.pairing.w_t = static_cast<int>(num("wt", lp.pairing.w_t));
   lp.pairing.lambda = num("lambda", lp.pairing.lambda);
   lp.pairing.inlier_distance = num("inlier", lp.pairing.inlier_distance);
+  lp.pairing.ransac_iterations = static_cast<int>(num("iters", lp.pairing.ransac_iterations));
   lp.pairing.slope_min = num("smin", lp.pairing.slope_min);
   lp.pairing.slope_max = num("smax", lp.pairing.slope_max);
   lp.pairing.candidates_per_column = static_cast<int>(num("cand", lp.pairing.candidates_per_column));
@@ -59,6 +60,8 @@ int main(int argc, char** argv) {
   lp.pairing.global.margin = static_cast<int>(num("gmargin", lp.pairing.global.margin));
   lp.pairing.global.coarse_shift = static_cast<int>(num("gshift", lp.pairing.global.coarse_shift));
   lp.pairing.min_columns = static_cast<int>(num("minc", lp.pairing.min_columns));
+  lp.pairing.normalise_rows = num("rown", lp.pairing.normalise_rows) != 0;
+  lp.pairing.global.exhaustive_below = static_cast<int>(num("exh", lp.pairing.global.exhaustive_below));
   if (kv.count("slopes")) {
     lp.pairing.global.slopes.clear();
     std::string s = kv["slopes"];
@@ -84,6 +87,7 @@ int main(int argc, char** argv) {
   for (const auto& J : rep) nz += cv::countNonZero(J.image) / double(J.image.total());
   std::printf("teach J's %zu, repeat J's %zu, repeat non-zero fraction %.3f\n", n, m, nz / m);
 
+  if (num("S", 1) != 0) {
   std::vector<TeachFeatures> tf;
   for (size_t i = 0; i < n; ++i) tf.emplace_back(mem->image(i), lp.aroi.side(), lp.similarity.beta);
   cv::Mat S(static_cast<int>(n), static_cast<int>(m), CV_32F);
@@ -200,6 +204,20 @@ int main(int argc, char** argv) {
     cv::Mat mtg;
     cv::vconcat(rows, mtg);
     cv::imwrite(out + "_J.png", mtg);
+  }
+  }
+  if (num("trace", 0) != 0) {
+    LocalizerParams g = lp;
+    g.pairing.initial = InitialMode::global_search;
+    Localizer loc(mem, g);
+    for (const auto& J : rep) {
+      const auto r = loc.push(J);
+      const auto& gs = loc.pairing().last_global_search();
+      std::printf("j%llu %s conf %.2f m %.2f b %.1f teach %lld fit %.2f/%.1f inl %d/%d%s\n", (unsigned long long)J.index,
+                  to_string(r.pairing.status), r.pairing.confidence, r.pairing.m, r.pairing.b,
+                  (long long)r.pairing.teach_index, r.pairing.m_fit, r.pairing.b_fit, r.pairing.inlier_columns,
+                  r.pairing.columns, r.pairing.global_search_ran && gs.best >= 0 ? " (global)" : "");
+    }
   }
   if (num("seq", 1) != 0) {
     TeachMemoryOptions mo;

@@ -131,7 +131,9 @@ void ReportSink::configure(const dichflow::Config& c) {
   title_ = c.get<std::string>("title");
   plots_ = c.get<bool>("plots");
   if (title_.empty()) title_ = fs::path(out_dir_).filename().string();
-  if (!gt_file_.empty()) gt_ = load_route_ground_truth(gt_file_, memory_->params().width);
+  // Ground truth written by another stage of the same run (the simulator's) exists only at the end: check
+  // now what can be checked, load it in stop().
+  if (!gt_file_.empty() && fs::exists(gt_file_)) (void)load_route_ground_truth(gt_file_, memory_->params().width);
 }
 
 void ReportSink::start() {
@@ -139,7 +141,7 @@ void ReportSink::start() {
   csv_.open(fs::path(out_dir_) / "estimates.csv");
   if (!csv_) throw std::runtime_error("cannot write " + (fs::path(out_dir_) / "estimates.csv").string());
   csv_ << "repeat_index,repeat_first_frame,repeat_last_frame,repeat_stamp,status,localized,lost,teach_index,teach_first_frame,teach_last_frame,"
-          "m,b,confidence,shift_px,shift_valid,gt_teach_index,gt_shift_px\n";
+          "m,b,confidence,shift_px,shift_valid\n";
 }
 
 // Fractional teach J index of a teach camera frame: J k is placed at the middle of its frame range.
@@ -188,15 +190,7 @@ void ReportSink::process(dichflow::ProcessContext& ctx) {
   row.teach_index = static_cast<double>(r.teach_index);
   row.teach_first = static_cast<double>(r.teach.first_frame);
   row.teach_last = static_cast<double>(r.teach.last_frame);
-  const double repeat_mid = 0.5 * (static_cast<double>(p.repeat->j.first_frame) + static_cast<double>(p.repeat->j.last_frame));
-  if (auto gt = truth_at(repeat_mid)) {
-    row.has_gt = true;
-    row.gt_range = gt->range;
-    row.gt_first = gt->teach_first;
-    row.gt_last = gt->teach_last;
-    row.gt_index = teach_index_of_frame(0.5 * (gt->teach_first + gt->teach_last));
-    if (gt->shift) row.gt_shift = *gt->shift;
-  }
+  row.repeat_mid = 0.5 * (static_cast<double>(p.repeat->j.first_frame) + static_cast<double>(p.repeat->j.last_frame));
   if (s) {
     row.has_shift = true;
     row.shift = s->result.h;
@@ -221,8 +215,7 @@ void ReportSink::process(dichflow::ProcessContext& ctx) {
   csv_ << r.repeat_index << ',' << p.repeat->j.first_frame << ',' << p.repeat->j.last_frame << ',' << num(p.repeat->j.last_stamp) << ','
        << dich::to_string(r.status) << ',' << r.localized << ',' << r.lost << ',' << r.teach_index << ','
        << (r.localized ? std::to_string(r.teach.first_frame) : "") << ',' << (r.localized ? std::to_string(r.teach.last_frame) : "") << ','
-       << num(r.m) << ',' << num(r.b) << ',' << num(r.confidence) << ',' << (s ? num(s->result.h) : "") << ',' << (s ? s->result.valid : 0)
-       << ',' << (row.has_gt ? num(row.gt_index) : "") << ',' << (row.has_gt && !std::isnan(row.gt_shift) ? num(row.gt_shift) : "") << '\n';
+       << num(r.m) << ',' << num(r.b) << ',' << num(r.confidence) << ',' << (s ? num(s->result.h) : "") << ',' << (s ? s->result.valid : 0) << '\n';
   csv_.flush();
 }
 
@@ -258,9 +251,29 @@ ReportSummary ReportSink::summarize() const {
   return m;
 }
 
+void ReportSink::attach_truth() {
+  gt_ = load_route_ground_truth(gt_file_, memory_->params().width);
+  std::ofstream ev(fs::path(out_dir_) / "evaluation.csv");
+  ev << "repeat_index,teach_index,gt_teach_index,pairing_error,shift_px,gt_shift_px,shift_error\n" << std::setprecision(6);
+  for (auto& row : rows_) {
+    auto gt = truth_at(row.repeat_mid);
+    if (!gt) continue;
+    row.has_gt = true;
+    row.gt_range = gt->range;
+    row.gt_first = gt->teach_first;
+    row.gt_last = gt->teach_last;
+    row.gt_index = teach_index_of_frame(0.5 * (gt->teach_first + gt->teach_last));
+    if (gt->shift) row.gt_shift = *gt->shift;
+    ev << row.j << ',' << (row.localized ? row.teach_index : NAN) << ',' << row.gt_index << ','
+       << (row.localized ? row.teach_index - row.gt_index : NAN) << ',' << row.shift << ',' << row.gt_shift << ','
+       << row.shift - row.gt_shift << '\n';
+  }
+}
+
 void ReportSink::stop() {
   if (!csv_.is_open()) return;
   csv_.close();
+  if (!gt_file_.empty()) attach_truth();
   const ReportSummary m = summarize();
   std::ostringstream y;
   y << std::setprecision(6);

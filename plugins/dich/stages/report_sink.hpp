@@ -42,6 +42,7 @@ class ReportSink : public dichflow::Stage {
     double j = 0, teach_index = -1, teach_first = 0, teach_last = 0, shift = NAN;
     bool localized = false, lost = false, has_shift = false, has_gt = false, gt_range = false;
     double gt_index = NAN, gt_first = NAN, gt_last = NAN, gt_shift = NAN;
+    double repeat_mid = 0;  // middle camera frame of the repeat J
   };
   struct MapColumnData {
     double x = 0, first_y = 0;
@@ -49,6 +50,7 @@ class ReportSink : public dichflow::Stage {
   };
   double teach_index_of_frame(double frame) const;
   std::optional<GroundTruthRow> truth_at(double repeat_frame) const;
+  void attach_truth();  // loads the ground truth and fills the rows' truth; writes evaluation.csv
 
   std::shared_ptr<TeachMemoryResource> memory_;
   std::string out_dir_, gt_file_, title_;

@@ -8,4 +8,7 @@ DICHFLOW_PLUGIN(registry, "sim", "1.0.0",
   dichflow::sim::stages::register_drive(registry);
   dichflow::sim::stages::register_route_driver(registry);
   dichflow::sim::stages::register_ground_truth(registry);
+#ifdef DICHFLOW_SIM_HAVE_PLOT
+  dichflow::sim::stages::register_route_report(registry);
+#endif
 }

@@ -110,7 +110,10 @@ class SteeringStage : public dichflow::Stage {
         .range(0.0, 256.0).unit("px");
     s.param<std::int64_t>("end_margin", 3, "stop for good once the paired teach index >= last index - this")
         .range(0, 1000000).unit("images");
-    s.param<double>("lost_timeout", 1.0, "stop when no estimate arrived for longer than this (frame time stamps)")
+    s.param<double>("startup", 3.0, "before the first usable estimate, drive straight at v for at most this long (difference images need motion); 0 = wait stopped")
+        .min(0)
+        .unit("s");
+    s.param<double>("lost_timeout", 1.0, "stop when no usable estimate (none, or lost) arrived for longer than this; until then keep the last command (frame time stamps)")
         .range(0.001, 3600.0).unit("s");
     s.param<double>("min_confidence", 0.0, "estimates with a lower confidence count as lost (0 = off)").range(0.0, 1.0);
     s.param<double>("wheel_distance", 0.32, "distance between the wheels l, for the wheels output (YP-Spur's TREAD)")
@@ -138,6 +141,7 @@ class SteeringStage : public dichflow::Stage {
     p_.dead_zone_px = c.get<double>("dead_zone");
     p_.end_margin = static_cast<std::size_t>(c.get<std::int64_t>("end_margin"));
     p_.lost_timeout_s = c.get<double>("lost_timeout");
+    p_.startup_s = c.get<double>("startup");
     p_.correction = c.get<std::string>("correction") == "proportional" ? st::Correction::Proportional : st::Correction::Sign;
     p_.gain = c.get<double>("gain");
     p_.correct_only_when_straight = c.get<bool>("correct_only_when_straight");
@@ -161,6 +165,7 @@ class SteeringStage : public dichflow::Stage {
     count_ = 0;
     stop_requested_ = false;
     last_reason_.reset();
+    first_stamp_.reset();
   }
 
   void process(ProcessContext& ctx) override {
@@ -173,8 +178,13 @@ class SteeringStage : public dichflow::Stage {
                                  std::to_string(e->teach_count) + " during the run");
       const bool lost = e->lost || e->confidence < min_confidence_;
       d = steering_->update(st::Estimate{now, static_cast<long>(e->teach_index), e->shift_px, lost});
+    } else if (steering_) {
+      d = steering_->tick(now);
     } else {
-      d = steering_ ? steering_->tick(now) : st::Decision{};
+      // No estimate yet, so no teach record length: the startup rule alone (drive straight to give the
+      // camera the motion its difference images need).
+      if (!first_stamp_) first_stamp_ = now;
+      if (p_.startup_s > 0.0 && now - *first_stamp_ <= p_.startup_s) d = st::Decision{st::Twist{p_.v, 0.0}, st::Reason::Startup};
     }
     if (!last_reason_ || (d.stopped() != last_stopped_) || (d.stopped() && d.reason != *last_reason_))
       report(d, ctx.header().frame);
@@ -232,6 +242,7 @@ class SteeringStage : public dichflow::Stage {
   std::int64_t count_ = 0;
   bool stop_requested_ = false;
   std::optional<st::Reason> last_reason_;
+  std::optional<double> first_stamp_;  // stamp of the first frame, for the startup rule before any estimate
   bool last_stopped_ = false;
 };
 

@@ -130,7 +130,7 @@ TEST_F(SteeringStage, EndOfRouteIsLatchedAndTheGraphRunsOnWhenToldNotToStop) {
 
 TEST_F(SteeringStage, LostAndLowConfidenceStopUntilAGoodEstimate) {
   auto r = run({est(0, 5.0), est(1, 5.0, 100, true), est(2, 5.0, 100, false, 0.2), est(3, -5.0), est(4, 5.0, 100, true)},
-               "min_confidence: 0.5");
+               "min_confidence: 0.5, lost_timeout: 0.01");
   ASSERT_TRUE(r.ok()) << r.error;
   const auto c = commands();
   ASSERT_EQ(c.size(), 5u);

@@ -120,21 +120,46 @@ TEST(SteeringEnd, MarginLargerThanRouteStopsAtOnce) {
   EXPECT_EQ(s.update(est(0, 0, 0)).reason, Reason::EndOfRoute);
 }
 
-TEST(SteeringLost, LostFlagStopsAndRecovers) {
-  Steering s(SteeringParams{}, 100);
+TEST(SteeringLost, LostFlagCoastsThenStopsAndRecovers) {
+  Steering s(SteeringParams{}, 100);  // lost_timeout_s = 1
   EXPECT_FALSE(s.update(est(0.0, 5, 10)).stopped());
+  // A short loss keeps the last driving command (the localizer extrapolates its trend meanwhile).
   Decision d = s.update(est(0.1, 6, 10, true));
+  EXPECT_EQ(d.reason, Reason::Coasting);
+  EXPECT_FALSE(d.stopped());
+  EXPECT_EQ(d.cmd, (Twist{0.3, -0.1}));
+  // Lost for longer than the timeout: stop.
+  d = s.update(est(1.2, 6, 10, true));
   EXPECT_EQ(d.reason, Reason::Lost);
   EXPECT_EQ(d.cmd, (Twist{0, 0}));
-  EXPECT_EQ(s.tick(0.15).reason, Reason::Lost);
-  d = s.update(est(0.2, 7, -10));
+  EXPECT_EQ(s.tick(1.25).reason, Reason::Lost);
+  d = s.update(est(1.3, 7, -10));
   EXPECT_EQ(d.reason, Reason::Steer);
   EXPECT_DOUBLE_EQ(d.cmd.omega, 0.1);
+}
+
+TEST(SteeringStartup, DrivesStraightUntilTheFirstEstimateThenStops) {
+  SteeringParams p;
+  p.startup_s = 2.0;
+  Steering s(p, 100);
+  Decision d = s.tick(10.0);
+  EXPECT_EQ(d.reason, Reason::Startup);
+  EXPECT_EQ(d.cmd, (Twist{0.3, 0.0}));
+  EXPECT_EQ(s.update(est(11.0, 0, 0, true)).reason, Reason::Startup) << "lost before any usable estimate";
+  EXPECT_EQ(s.tick(12.0).reason, Reason::Startup) << "still within startup_s: keep moving so the localizer can see";
+  Decision after = s.tick(12.1);
+  EXPECT_EQ(after.reason, Reason::Lost) << "startup window over, and the only estimate was lost";
+  EXPECT_EQ(after.cmd, (Twist{0, 0}));
+  SteeringParams off;
+  off.startup_s = 0;
+  Steering waits(off, 100);
+  EXPECT_EQ(waits.tick(0.0).reason, Reason::NoEstimate);
 }
 
 TEST(SteeringLost, TimeoutWithoutEstimates) {
   SteeringParams p;
   p.lost_timeout_s = 0.5;
+  p.startup_s = 0;
   Steering s(p, 100);
   EXPECT_EQ(s.tick(0.0).reason, Reason::NoEstimate);
   EXPECT_EQ(s.tick(0.0).cmd, (Twist{0, 0}));
@@ -207,6 +232,7 @@ TEST(SteeringReplay, EndAndLostStillStop) {
   SteeringParams p;
   p.mode = Mode::TeachReplay;
   p.end_margin = 0;
+  p.startup_s = 0;  // lost before any usable estimate, without the startup rule: stop at once
   std::vector<Twist> teach(10, Twist{0.3, 0.1});
   Steering s(p, teach.size(), teach);
   EXPECT_EQ(s.update(est(0, 3, 0, true)).cmd, (Twist{0, 0}));

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numeric>
 #include <random>
 
@@ -135,6 +136,38 @@ PairingTracker::Fit PairingTracker::fit(std::int64_t lo, std::int64_t hi, size_t
   std::vector<Point> pts;
   int columns = 0;
   std::vector<float> v;
+  // Row statistics (normalise_rows) over the cells of the map that exist (a band covers a row only partly).
+  std::int64_t rlo = lo, rhi = hi;
+  if (band_lo) {
+    rlo = std::numeric_limits<std::int64_t>::max();
+    rhi = std::numeric_limits<std::int64_t>::min();
+    for (size_t e = first_entry; e < history_.size(); ++e) {
+      rlo = std::min(rlo, (*band_lo)[e - first_entry]);
+      rhi = std::max(rhi, (*band_hi)[e - first_entry]);
+    }
+  }
+  std::vector<double> row_mean, row_inv;
+  if (p_.normalise_rows && rhi > rlo) {
+    row_mean.assign(static_cast<size_t>(rhi - rlo), 0.0);
+    row_inv.assign(static_cast<size_t>(rhi - rlo), 0.0);
+    std::vector<double> sq(row_mean.size(), 0.0), cnt(row_mean.size(), 0.0);
+    for (size_t e = first_entry; e < history_.size(); ++e) {
+      const std::int64_t a = band_lo ? (*band_lo)[e - first_entry] : lo;
+      const std::int64_t z = band_hi ? (*band_hi)[e - first_entry] : hi;
+      for (std::int64_t i = a; i < z; ++i) {
+        const double x = s_of(history_[e], i);
+        row_mean[i - rlo] += x;
+        sq[i - rlo] += x * x;
+        cnt[i - rlo] += 1;
+      }
+    }
+    for (size_t r = 0; r < row_mean.size(); ++r) {
+      if (cnt[r] < 2) continue;  // one cell: no statistics, the row is left out (inv 0)
+      row_mean[r] /= cnt[r];
+      const double var = sq[r] / cnt[r] - row_mean[r] * row_mean[r];
+      row_inv[r] = var > 1e-12 ? 1.0 / std::sqrt(var) : 0.0;
+    }
+  }
   for (size_t e = first_entry; e < history_.size(); ++e) {
     const std::int64_t a = band_lo ? (*band_lo)[e - first_entry] : lo;
     const std::int64_t z = band_hi ? (*band_hi)[e - first_entry] : hi;
@@ -142,6 +175,10 @@ PairingTracker::Fit PairingTracker::fit(std::int64_t lo, std::int64_t hi, size_t
     ++columns;
     v.resize(static_cast<size_t>(z - a));
     for (std::int64_t i = a; i < z; ++i) v[static_cast<size_t>(i - a)] = s_of(history_[e], i);
+    if (!row_mean.empty())
+      for (std::int64_t i = a; i < z; ++i)
+        v[static_cast<size_t>(i - a)] =
+            static_cast<float>((v[static_cast<size_t>(i - a)] - row_mean[i - rlo]) * row_inv[i - rlo]);
     double mean = 0, sq = 0;
     for (float x : v) mean += x;
     mean /= v.size();
@@ -231,6 +268,30 @@ bool PairingTracker::global_search(size_t& evaluations) {
   const int cw = teach_->coarse_width(), ch = teach_->coarse_height();
   const int S = std::min(g.coarse_shift, cw - 1);
   const int nshift = 2 * S + 1;
+
+  if (g.exhaustive_below > 0 && n <= g.exhaustive_below) {
+    // Short record: the full map over the whole record, then the ordinary fit. Later steps reuse the cells.
+    evaluations += ensure(0, n, first);
+    const Fit f = fit(0, n, first, nullptr, nullptr, history_.back().j ^ 0xA5A5ULL << 24);
+    GlobalCandidate cand;
+    cand.fit_ok = f.ok;
+    cand.m = f.m;
+    cand.b = f.b;
+    cand.slope = f.m;
+    cand.end_teach = f.m * static_cast<double>(history_.back().j) + f.b;
+    cand.inlier_columns = f.ok ? f.inlier_columns : 0;
+    cand.quality = f.score;
+    report_.candidates.push_back(cand);
+    if (!f.ok) return false;
+    report_.best = 0;
+    report_.confidence = static_cast<double>(f.inlier_columns) / static_cast<double>(E);
+    report_.confident = report_.confidence >= g.min_confidence;
+    if (report_.confident) {
+      m_ = f.m;
+      b_ = f.b;
+    }
+    return report_.confident;
+  }
 
   // (1) Coarse map: max over horizontal shifts of the Pearson correlation of the overlapping descriptor parts.
   // Repeat statistics per (entry, shift) are shared by every teach image.

@@ -65,6 +65,7 @@ void GlobalSearchParams::validate() const {
   if (candidates < 1) fail("PairingParams.global.candidates", ">= 1", candidates);
   if (candidate_separation < 1) fail("PairingParams.global.candidate_separation", ">= 1", candidate_separation);
   if (margin < 0) fail("PairingParams.global.margin", ">= 0", margin);
+  if (exhaustive_below < 0) fail("PairingParams.global.exhaustive_below", ">= 0 (0 = never)", exhaustive_below);
   if (!(min_confidence >= 0.0 && min_confidence <= 1.0))
     fail("PairingParams.global.min_confidence", "in [0, 1]", min_confidence);
 }

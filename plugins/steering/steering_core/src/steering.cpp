@@ -49,6 +49,8 @@ std::string to_string(Reason r) {
     case Reason::EndOfRoute: return "end_of_route";
     case Reason::Lost: return "lost";
     case Reason::Timeout: return "timeout";
+    case Reason::Coasting: return "coasting";
+    case Reason::Startup: return "startup";
     case Reason::NoEstimate: return "no_estimate";
   }
   return "unknown";
@@ -66,6 +68,7 @@ Steering::Steering(SteeringParams params, std::size_t teach_count, std::vector<T
           "max_omega must be finite and >= 0 (0 = no clamp)");
   require(std::isfinite(params_.lost_timeout_s) && params_.lost_timeout_s > 0.0,
           "lost_timeout_s must be > 0");
+  require(std::isfinite(params_.startup_s) && params_.startup_s >= 0.0, "startup_s must be >= 0");
   require(params_.straight_eps >= 0.0, "straight_eps must be >= 0");
   if (params_.mode == Mode::TeachReplay) {
     require(teach_commands_.size() == teach_count_,
@@ -89,6 +92,7 @@ Decision Steering::update(const Estimate& e) {
   if (!std::isfinite(e.shift_px) || !std::isfinite(e.time_s))
     throw SteeringError("estimate shift_px and time_s must be finite");
   last_time_ = e.time_s;
+  if (!first_time_) first_time_ = e.time_s;
 
   // End of route is latched: pairing jitter near the end must not restart the robot.
   const auto index = static_cast<std::size_t>(e.teach_index);
@@ -98,27 +102,48 @@ Decision Steering::update(const Estimate& e) {
     finished_ = true;
     return last_ = Decision{Twist{}, Reason::EndOfRoute};
   }
-  // Lost is not latched: the localizer may recover and the robot continues.
-  if (e.lost) return last_ = Decision{Twist{}, Reason::Lost};
+  // Lost is not latched: the localizer may recover and the robot continues. Short losses coast on the last
+  // driving command; before any usable estimate the startup rule applies.
+  if (e.lost) {
+    if (!last_good_) {
+      if (params_.startup_s > 0.0 && e.time_s - *first_time_ <= params_.startup_s)
+        return last_ = Decision{Twist{params_.v, 0.0}, Reason::Startup};
+      return last_ = Decision{Twist{}, Reason::Lost};
+    }
+    if (e.time_s - *last_good_ <= params_.lost_timeout_s && !last_driving_.stopped())
+      return last_ = Decision{last_driving_.cmd, Reason::Coasting};
+    return last_ = Decision{Twist{}, Reason::Lost};
+  }
+  last_good_ = e.time_s;
+  last_ = decide(e, index);
+  last_driving_ = last_;
+  return last_;
+}
+
+Decision Steering::decide(const Estimate& e, std::size_t index) const {
 
   const int d = steering_direction(e.shift_px, params_.dead_zone_px);
   if (params_.mode == Mode::Thesis) {
-    return last_ = Decision{clamp(Twist{params_.v, d * params_.omega0}),
-                            d == 0 ? Reason::DeadZone : Reason::Steer};
+    return Decision{clamp(Twist{params_.v, d * params_.omega0}), d == 0 ? Reason::DeadZone : Reason::Steer};
   }
 
   const Twist teach = teach_commands_[index];
   const bool may_correct =
       !params_.correct_only_when_straight || std::abs(teach.omega) <= params_.straight_eps;
-  if (d == 0) return last_ = Decision{clamp(teach), Reason::DeadZone};
-  if (!may_correct) return last_ = Decision{clamp(teach), Reason::ReplayOnly};
+  if (d == 0) return Decision{clamp(teach), Reason::DeadZone};
+  if (!may_correct) return Decision{clamp(teach), Reason::ReplayOnly};
   const double correction =
       params_.correction == Correction::Sign ? d * params_.omega0 : -params_.gain * e.shift_px;
-  return last_ = Decision{clamp(Twist{teach.v, teach.omega + correction}), Reason::Steer};
+  return Decision{clamp(Twist{teach.v, teach.omega + correction}), Reason::Steer};
 }
 
-Decision Steering::tick(double now_s) const {
-  if (!last_time_) return Decision{Twist{}, Reason::NoEstimate};
+Decision Steering::tick(double now_s) {
+  if (!first_time_) first_time_ = now_s;
+  if (!last_time_ || !last_good_) {
+    if (last_time_ && last_.reason == Reason::Lost) return last_;
+    if (params_.startup_s > 0.0 && now_s - *first_time_ <= params_.startup_s) return Decision{Twist{params_.v, 0.0}, Reason::Startup};
+    return Decision{Twist{}, last_time_ ? Reason::Lost : Reason::NoEstimate};
+  }
   if (last_.reason == Reason::EndOfRoute || last_.reason == Reason::Lost) return last_;
   if (now_s - *last_time_ > params_.lost_timeout_s) return Decision{Twist{}, Reason::Timeout};
   return last_;

@@ -132,6 +132,12 @@ struct GlobalSearchParams {
   int margin = 6;
   /// Accept the search only when confidence >= this; otherwise report "searching" and retry next J.
   double min_confidence = 0.25;
+  /// Records of at most this many teach images are searched exhaustively instead: the full S over the whole
+  /// record x the recent repeat images, then the ordinary trend fit over it (confidence = its inlier column
+  /// fraction). 0 = never [default].
+  /// Cheap for short records (corridor: 110 images x 20 columns), and it does not depend on the coarse
+  /// descriptor, which a J without a clear structure at 8x8 blocks does not support.
+  int exhaustive_below = 0;
 
   void validate() const;
 };
@@ -159,6 +165,11 @@ struct PairingParams {
   int min_columns = 5;
   /// A fit is a consensus when at least this fraction of columns has an inlier; otherwise "lost".
   double min_inlier_fraction = 0.5;
+  /// Normalise every teach row of the similarity map before the fit: S(i, j) minus the mean of row i over the
+  /// map's repeat columns, divided by its standard deviation. Off [default] = thesis. It removes horizontal
+  /// stripes, i.e. teach images that score high against every repeat image (large changed areas, a lens ring),
+  /// which otherwise win every column (corridor preset: on).
+  bool normalise_rows = false;
   /// How the first trend is obtained.
   InitialMode initial = InitialMode::start_of_route;
   /// start_of_route: initial slope m_0.

@@ -69,7 +69,13 @@ struct SteeringParams {
   double max_omega = 0.0;      ///< [rad/s] clamp |omega| of the output; 0 = no clamp
   /// Stop for good (latched) once the paired teach index >= last index - end_margin.
   std::size_t end_margin = 3;
-  double lost_timeout_s = 1.0; ///< stop when no estimate arrived for longer than this [s]; must be > 0
+  /// [s] must be > 0. Stop when no usable estimate (none, or one flagged lost) arrived for longer than this;
+  /// until then keep the last driving command, since the localizer extrapolates its trend through short
+  /// losses and stopping at once would blind it (a still camera sees no difference images).
+  double lost_timeout_s = 1.0;
+  /// [s] Before the first usable estimate, drive straight at v for at most this long: difference images
+  /// need motion, so a robot waiting stopped for its first estimate would wait for ever. 0 = wait stopped.
+  double startup_s = 3.0;
 };
 
 /// One localization result for one repeat image.
@@ -85,7 +91,9 @@ enum class Reason {
   DeadZone,     ///< driving; |h| inside the dead zone, no turn / no correction
   ReplayOnly,   ///< driving; teach command replayed uncorrected (correct_only_when_straight on a turn)
   EndOfRoute,   ///< stopped: the paired teach index reached the end of the route (latched)
-  Lost,         ///< stopped: the estimate carries the lost flag
+  Lost,         ///< stopped: the estimates carried the lost flag for longer than lost_timeout_s
+  Coasting,     ///< driving; lost for less than lost_timeout_s: the last driving command is kept
+  Startup,      ///< driving straight at v: no usable estimate yet, within startup_s
   Timeout,      ///< stopped: no estimate for longer than lost_timeout_s
   NoEstimate,   ///< stopped: no estimate yet
 };
@@ -109,21 +117,25 @@ class Steering {
   /// Decide the command for a new estimate. Throws SteeringError for a negative index or non-finite
   /// shift/time. A teach index past the end of the record counts as end of route.
   Decision update(const Estimate& e);
-  /// The command to send now (at time now_s) given the last decision and the timeout rule.
-  Decision tick(double now_s) const;
+  /// The command to send now (at time now_s) given the last decision and the timeout and startup rules.
+  Decision tick(double now_s);
 
   bool finished() const { return finished_; }
   const SteeringParams& params() const { return params_; }
 
  private:
   Twist clamp(Twist t) const;
+  Decision decide(const Estimate& e, std::size_t index) const;  // the steering rule for a usable estimate
 
   SteeringParams params_;
   std::size_t teach_count_;
   std::vector<Twist> teach_commands_;
   bool finished_ = false;
-  std::optional<double> last_time_;
+  std::optional<double> last_time_;   // newest estimate, usable or not
+  std::optional<double> last_good_;   // newest usable estimate
+  std::optional<double> first_time_;  // first update or tick: start of the startup window
   Decision last_;
+  Decision last_driving_;
 };
 
 }  // namespace dichflow::steering

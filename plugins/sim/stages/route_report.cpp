@@ -1,0 +1,136 @@
+// sim.route_report: how well a repeat run followed the taught path — the x-y plot of teach (dashed) and
+// repeat (full) paths (thesis Fig 5.14), lateral error along the route, and a summary with the figures the
+// navigation experiments are judged by (convergence distance, maximum error after it, end of route reached).
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <sstream>
+
+#include <dichflow/log.hpp>
+#include <dichflow/msgs/robot.hpp>
+#include <dichflow/plot/plot.hpp>
+
+#include "sim/messages.hpp"
+#include "sim/route_io.hpp"
+#include "stages.hpp"
+
+namespace fs = std::filesystem;
+
+namespace dichflow::sim::stages {
+
+namespace {
+
+class RouteReport : public dichflow::Stage {
+ public:
+  static StageSpec spec() {
+    StageSpec s("sim.route_report",
+                "Repeat-run path report: x-y plot of teach (dashed) and repeat (full) paths, lateral error along the route, summary.yaml");
+    s.sink()
+        .input<msgs::Pose2D>("pose", "true repeat pose (sim.camera.pose)")
+        .input<GroundTruth>("ground_truth", "the pose against the teach path (sim.ground_truth)");
+    s.required<std::string>("teach", "teach poses: CSV with x,y,theta (or a teach record: its odometry)").path();
+    s.required<std::string>("output", "output directory: path.png, lateral_error.png, summary.yaml, repeat_path.csv").path();
+    s.param<double>("threshold", 0.10, "lateral error counted as 'on the route'").min(0).unit("m");
+    s.param<std::string>("title", "", "figure title (default: the output directory's name)");
+    return s;
+  }
+  void configure(const Config& c) override {
+    teach_ = load_teach_poses(c.get<std::string>("teach"), "auto");
+    out_ = c.get<std::string>("output");
+    threshold_ = c.get<double>("threshold");
+    title_ = c.get<std::string>("title");
+    if (title_.empty()) title_ = fs::path(out_).filename().string();
+  }
+  void start() override { fs::create_directories(out_); }
+  void process(ProcessContext& ctx) override {
+    const auto& p = ctx.in<msgs::Pose2D>("pose");
+    const auto& g = ctx.in<GroundTruth>("ground_truth");
+    if (!samples_.empty()) travelled_ += std::hypot(p.x - samples_.back().x, p.y - samples_.back().y);
+    samples_.push_back({p.x, p.y, p.theta, g.lateral_error, g.heading_error, g.arc_length, g.along_error, travelled_, ctx.header().stamp});
+  }
+  void stop() override {
+    if (samples_.empty()) return;
+    // Convergence: the travelled distance after which |lateral error| stays below the threshold to the end.
+    double converged_at = NAN;
+    for (std::size_t i = samples_.size(); i-- > 0;) {
+      if (std::abs(samples_[i].lateral) >= threshold_) {
+        converged_at = i + 1 < samples_.size() ? samples_[i + 1].travelled : NAN;
+        break;
+      }
+      if (i == 0) converged_at = 0;
+    }
+    double max_after = 0, max_all = 0, sum_after = 0;
+    std::size_t n_after = 0;
+    for (auto& s : samples_) {
+      max_all = std::max(max_all, std::abs(s.lateral));
+      if (!std::isnan(converged_at) && s.travelled >= converged_at) {
+        max_after = std::max(max_after, std::abs(s.lateral));
+        sum_after += std::abs(s.lateral);
+        ++n_after;
+      }
+    }
+    double teach_length = 0;
+    for (std::size_t i = 1; i < teach_.poses.size(); ++i)
+      teach_length += std::hypot(teach_.poses[i].x - teach_.poses[i - 1].x, teach_.poses[i].y - teach_.poses[i - 1].y);
+    const auto& last = samples_.back();
+    std::ostringstream y;
+    y << std::setprecision(5);
+    y << "# sim.route_report: metres; lateral error > 0 = left of the teach path\n";
+    y << "frames: " << samples_.size() << "\ntravelled: " << travelled_ << "\nteach_length: " << teach_length << "\n";
+    y << "threshold: " << threshold_ << "\n";
+    y << "initial_lateral_error: " << samples_.front().lateral << "\n";
+    y << "converged: " << (std::isnan(converged_at) ? "false" : "true") << "\n";
+    if (!std::isnan(converged_at)) y << "converged_after: " << converged_at << "\nmax_lateral_error_after: " << max_after
+                                     << "\nmean_lateral_error_after: " << (n_after ? sum_after / n_after : 0) << "\n";
+    y << "max_lateral_error: " << max_all << "\nfinal_lateral_error: " << last.lateral << "\nfinal_heading_error_deg: " << last.heading * 180 / M_PI
+      << "\nfinal_arc_length: " << last.arc << "\nremaining_to_end: " << std::max(0.0, teach_length - last.arc) << "\n";
+    std::ofstream(fs::path(out_) / "summary.yaml") << y.str();
+    {
+      std::ofstream csv(fs::path(out_) / "repeat_path.csv");
+      csv << "stamp,x,y,theta,lateral_error,heading_error,arc_length,travelled\n" << std::setprecision(7);
+      for (auto& s : samples_)
+        csv << s.stamp << ',' << s.x << ',' << s.y << ',' << s.theta << ',' << s.lateral << ',' << s.heading << ',' << s.arc << ',' << s.travelled << '\n';
+    }
+    namespace plot = dichflow::plot;
+    plot::PathPlot pp;
+    pp.title = title_ + ": teach (dashed) and repeat (full) paths";
+    for (auto& t : teach_.poses) pp.teach.push_back({t.x, t.y});
+    for (auto& s : samples_) pp.repeat.push_back({s.x, s.y});
+    plot::save_png((fs::path(out_) / "path.png").string(), plot::render_path(pp).image);
+    plot::LinePlot lp;
+    lp.title = title_ + ": lateral error along the route";
+    lp.x_label = "distance travelled (m)";
+    lp.y_label = "lateral error (m)";
+    plot::Series err{"lateral error", {}, {-1, -1, -1, -1}, false, false};
+    plot::Series hi{"+threshold", {{0, threshold_}, {travelled_, threshold_}}, {160, 160, 160, 0}, true, false};
+    plot::Series lo{"-threshold", {{0, -threshold_}, {travelled_, -threshold_}}, {160, 160, 160, 0}, true, false};
+    for (auto& s : samples_) err.points.push_back({s.travelled, s.lateral});
+    lp.series = {err, hi, lo};
+    lp.legend = plot::Corner::TopRight;
+    plot::save_png((fs::path(out_) / "lateral_error.png").string(), plot::render_lines(lp).image);
+    std::ostringstream msg;
+    msg << std::setprecision(3) << "sim.route_report: " << travelled_ << " m travelled, lateral error " << samples_.front().lateral << " -> "
+        << last.lateral << " m, " << (std::isnan(converged_at) ? std::string("never within ") + std::to_string(threshold_).substr(0, 4) + " m"
+                                                              : "within " + std::to_string(threshold_).substr(0, 4) + " m after " +
+                                                                    std::to_string(converged_at).substr(0, 5) + " m")
+        << " -> " << out_;
+    dichflow::log_info(msg.str());
+  }
+
+ private:
+  struct Sample {
+    double x, y, theta, lateral, heading, arc, along, travelled, stamp;
+  };
+  TeachPoses teach_;
+  std::string out_, title_;
+  double threshold_ = 0.1, travelled_ = 0;
+  std::vector<Sample> samples_;
+};
+
+}  // namespace
+
+void register_route_report(dichflow::PluginRegistrar& r) { r.stage<RouteReport>(); }
+
+}  // namespace dichflow::sim::stages
