@@ -321,6 +321,19 @@ void Reader::frame(std::size_t index, cv::Mat& out) const {
   }
   out.create(static_cast<int>(h.height), static_cast<int>(h.width), static_cast<int>(h.cv_type));
   if (!out.isContinuous()) out = cv::Mat(static_cast<int>(h.height), static_cast<int>(h.width), static_cast<int>(h.cv_type));
+  // Frames are read once each when a record is replayed: hand the mapped pages back after the copy, so a
+  // long replay does not grow the process to the size of the file (they stay in the page cache).
+  struct Release {
+    const unsigned char* base;
+    const unsigned char* begin;
+    std::size_t size;
+    ~Release() {
+      static const std::uintptr_t page = static_cast<std::uintptr_t>(::sysconf(_SC_PAGESIZE));
+      const std::uintptr_t first = (reinterpret_cast<std::uintptr_t>(begin) + page - 1) & ~(page - 1);  // whole pages only
+      const std::uintptr_t last = (reinterpret_cast<std::uintptr_t>(begin) + size) & ~(page - 1);
+      if (last > first) ::madvise(reinterpret_cast<void*>(first), last - first, MADV_DONTNEED);
+    }
+  } release{s.map.data, payload, h.payload_size};
   if (h.codec == kCodecRaw) {
     std::memcpy(out.data, payload, h.raw_size);
     return;

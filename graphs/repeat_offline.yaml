@@ -1,0 +1,38 @@
+# Offline repeat (thesis 4.2.2, Fig 4.4): a teach record and a repeat record -> estimates CSV, similarity and
+# shift maps in the thesis layout, and, with ground truth (graphs/ground_truth.yaml), the pairing and shift
+# errors. Streams the repeat record; runs as fast as the CPU allows.
+#
+#   build/bin/dichflow run graphs/repeat_offline.yaml --set teach=records/a --set repeat=records/b \
+#       --set ground_truth=records/b-gt.csv --set output=out/a-vs-b
+dichflow: 1
+name: repeat-offline
+description: teach record + repeat record -> estimates.csv, similarity_map.png, shift_map.png, summary.yaml
+variables:
+  teach: records/teach
+  repeat: records/repeat
+  output: out/repeat-offline
+  ground_truth: ""               # CSV from graphs/ground_truth.yaml (or ranges / simulator truth); "" = none
+  initial: start_of_route
+  pace: max                      # or recorded: replay at the recorded rate
+settings:
+  max_frames_in_flight: 8        # bounds memory: 8 camera frames in flight are plenty to keep both cores busy
+resources:
+  teach_memory:
+    type: dich.teach_memory
+    params: {record: "${teach}"}
+include:
+  - file: dich/perception.yaml
+    as: dich
+    with: {initial: "${initial}"}
+stages:
+  repeat:
+    type: record.reader
+    pace: "${pace}"
+    params: {path: "${repeat}", verify_crc: false}
+  report:
+    type: dich.report
+    params: {memory: teach_memory, output: "${output}", ground_truth: "${ground_truth}", title: repeat-offline}
+connections:
+  - repeat.image -> dich.image
+  - dich.pairing -> report.pairing
+  - dich.shift -> report.shift

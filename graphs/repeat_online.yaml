@@ -1,0 +1,64 @@
+# Online repeat on the robot (thesis 4.2.2, Fig 4.5): live camera (newest frame kept, older dropped) -> DICH
+# perception (shared subgraph) -> steering -> T-Frog drive, with the teach record as a resource. The repeat
+# run is recorded too. Stages work as a pipeline: different frames in different stages at once.
+#
+#   ypspur-coordinator -p ROBOT.param &
+#   build/bin/dichflow run graphs/repeat_online.yaml --set teach=records/corridor-teach --stats
+dichflow: 1
+name: repeat-online
+description: camera -> difference images -> aROIs -> pairing -> shift -> steering -> T-Frog drive
+variables:
+  teach: records/teach           # teach record (graphs/teach.yaml)
+  record: records/repeat         # this run, recorded
+  overwrite: false
+  output: out/repeat-online      # maps and estimates of this run
+  camera: "0"
+  width: 640
+  height: 480
+  fps: 30
+  ypspur_library: ""
+  msq_key: 28741
+  initial: start_of_route        # or global_search: find the place along the route first (kidnapped robot)
+  display: auto
+resources:
+  robot:
+    type: tfrog.robot
+    params: {library: "${ypspur_library}", msq_key: "${msq_key}", max_v: 0.5, max_omega: 1.0}
+  teach_memory:
+    type: dich.teach_memory
+    params: {record: "${teach}"}
+include:
+  - file: dich/perception.yaml
+    as: dich
+    with: {initial: "${initial}"}
+stages:
+  camera:
+    type: io.camera
+    params: {device: "${camera}", width: "${width}", height: "${height}", fps: "${fps}"}
+  steering:
+    type: steering.dich          # thesis rule: v = 0.3 m/s, omega = -sign(h) * 0.1 rad/s; stops when lost or at the end
+  drive:
+    type: tfrog.drive
+    params: {robot: robot}
+  odometry:
+    type: tfrog.odometry
+    params: {robot: robot, rate: 30}
+  recorder:
+    type: record.writer
+    params: {path: "${record}", overwrite: "${overwrite}", camera: "${camera}", fps: "${fps}"}
+  report:
+    type: dich.report
+    params: {memory: teach_memory, output: "${output}", title: repeat-online}
+  display:
+    type: io.display
+    params: {enabled: "${display}", window: repeat}
+connections:
+  - {from: camera.image, to: dich.image, queue: latest, capacity: 1}
+  - dich.estimate -> steering.estimate
+  - steering.command -> drive.command
+  - camera.image -> recorder.image
+  - steering.command -> recorder.command
+  - odometry.odometry -> recorder.odometry
+  - dich.pairing -> report.pairing
+  - dich.shift -> report.shift
+  - {from: camera.image, to: display.image, queue: latest, capacity: 1}

@@ -1,0 +1,47 @@
+# Teach run on the robot (thesis 4.2.1): drive with the keyboard, record the route as a teach record. Frames
+# are kept only while the robot moves; each carries the command in force and the odometry.
+#
+#   ypspur-coordinator -p ROBOT.param &            # see plugins/tfrog/README.md
+#   build/bin/dichflow run graphs/teach.yaml --set record=records/corridor-teach
+dichflow: 1
+name: teach
+description: camera + keyboard -> T-Frog drive; camera + commands + odometry -> teach record
+variables:
+  record: records/teach          # output teach record (refused if it exists, unless overwrite=true)
+  overwrite: false
+  camera: "0"                    # /dev/video0 (or a path)
+  width: 640
+  height: 480
+  fps: 30
+  ypspur_library: ""             # "" = libypspur.so.14, then libypspur.so
+  msq_key: 28741                 # ypspur-coordinator's --msq-key (decimal; 28741 = 0x7045)
+  display: auto                  # camera window when a display exists
+resources:
+  robot:
+    type: tfrog.robot
+    params: {library: "${ypspur_library}", msq_key: "${msq_key}", max_v: 0.5, max_omega: 1.0}
+stages:
+  camera:
+    type: io.camera
+    params: {device: "${camera}", width: "${width}", height: "${height}", fps: "${fps}"}
+  keys:
+    type: teleop.keyboard
+    params: {mode: terminal}
+  drive:
+    type: tfrog.drive
+    params: {robot: robot}
+  odometry:
+    type: tfrog.odometry
+    params: {robot: robot, rate: 30}
+  recorder:
+    type: record.writer
+    params: {path: "${record}", overwrite: "${overwrite}", only_while_moving: true, camera: "${camera}", fps: "${fps}"}
+  display:
+    type: io.display
+    params: {enabled: "${display}", window: teach}
+connections:
+  - keys.command -> drive.command
+  - camera.image -> recorder.image
+  - keys.command -> recorder.command
+  - odometry.odometry -> recorder.odometry
+  - {from: camera.image, to: display.image, queue: latest, capacity: 1}
