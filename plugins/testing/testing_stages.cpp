@@ -3,6 +3,7 @@
 #include <dichflow/msgs/robot.hpp>
 #include <dichflow/plugin.hpp>
 
+#include <algorithm>
 #include <chrono>
 #include <condition_variable>
 #include <filesystem>
@@ -19,11 +20,34 @@ using dichflow::ProcessContext;
 using dichflow::StageSpec;
 using dichflow::msgs::Scalar;
 
+// A fixed amount of arithmetic, not a wall-clock wait: it occupies a core like real processing does and takes
+// as long as the CPU it gets, so throughput measurements mean something on a shared machine too.
+double work_units(std::uint64_t n) {
+  double x = 1.0;
+  for (std::uint64_t i = 0; i < n; ++i) x = x * 1.0000001 + 1e-9;
+  return x;
+}
+
+// Work units per microsecond on this machine, measured once (best of a few short runs, to skip interference).
+double units_per_us() {
+  static const double rate = [] {
+    double best = 0;
+    for (int rep = 0; rep < 5; ++rep) {
+      const std::uint64_t n = 200000;
+      auto t0 = std::chrono::steady_clock::now();
+      volatile double sink = work_units(n);
+      (void)sink;
+      double us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
+      best = std::max(best, n / std::max(us, 1e-3));
+    }
+    return best;
+  }();
+  return rate;
+}
+
 void spin_for(std::chrono::microseconds d) {
-  // Busy work, not sleep: it occupies a core like real processing does (for throughput measurements).
-  const auto end = std::chrono::steady_clock::now() + d;
-  volatile double x = 0;
-  while (std::chrono::steady_clock::now() < end) x = x + 1;
+  volatile double sink = work_units(static_cast<std::uint64_t>(d.count() * units_per_us()));
+  (void)sink;
 }
 
 class Counter : public dichflow::Stage {
@@ -111,7 +135,7 @@ class Work : public dichflow::Stage {
                            : "value*factor after `busy` microseconds of CPU work (serial)");
     s.transform().concurrent(Concurrent).input<Scalar>("value", "input").output<Scalar>("value", "input times factor");
     s.param<double>("factor", 1.0, "multiplier");
-    s.param<std::int64_t>("busy", 0, "CPU work per frame").min(0).unit("us");
+    s.param<std::int64_t>("busy", 0, "CPU work per frame, in microseconds of an unloaded core (a fixed amount of arithmetic)").min(0).unit("us");
     s.param<std::int64_t>("sleep", 0, "sleep per frame (not CPU)").min(0).unit("ms");
     return s;
   }
