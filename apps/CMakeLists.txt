@@ -4,3 +4,12 @@ target_link_libraries(dichflow PRIVATE dichflow_core CLI11::CLI11 Threads::Threa
 target_compile_options(dichflow PRIVATE ${DICHFLOW_WARNINGS})
 set_target_properties(dichflow PROPERTIES INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
 install(TARGETS dichflow EXPORT dichflowTargets RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+
+# Parameter sweeps over a graph (extremis experiments). Draws with plot_core from plugins/plot.
+if("plot" MATCHES "^(${DICHFLOW_PLUGIN_FILTER})$")
+  add_executable(dichflow-sweep dichflow_sweep.cpp)
+  target_link_libraries(dichflow-sweep PRIVATE dichflow_core plot_core yaml-cpp CLI11::CLI11)
+  target_compile_options(dichflow-sweep PRIVATE ${DICHFLOW_WARNINGS})
+  set_target_properties(dichflow-sweep PROPERTIES INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
+  install(TARGETS dichflow-sweep RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+endif()
