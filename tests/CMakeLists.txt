@@ -28,3 +28,10 @@ if(DICHFLOW_BUILD_BENCHMARKS)
   target_link_libraries(engine_bench PRIVATE dichflow_core)
   add_dependencies(engine_bench dichflow_plugin_testing)
 endif()
+
+# The offline repeat graph end to end on small simulated records with known ground truth.
+if("sim" MATCHES "^(${DICHFLOW_PLUGIN_FILTER})$" AND "dich" MATCHES "^(${DICHFLOW_PLUGIN_FILTER})$")
+  dichflow_add_gtest(offline_repeat_tests SOURCES offline/offline_repeat_test.cpp LIBS dichflow_core yaml-cpp LABELS dich TIMEOUT 600)
+  set_tests_properties(${offline_repeat_tests_TESTS} PROPERTIES RUN_SERIAL TRUE)
+  add_dependencies(offline_repeat_tests dichflow_plugin_sim dichflow_plugin_dich dichflow_plugin_record dichflow_plugin_io)
+endif()

@@ -14,12 +14,14 @@ variables:
   record: ../../out/sim/teach   # the teach record directory (relative paths given with --set: to the current directory)
   overwrite: false              # refuse to replace an existing record unless told
   frames: 3000                  # safety cap (100 s); the route ends the run first
+  camera_width: 640
+  camera_height: 480
 settings:
   max_frames_in_flight: 1       # lockstep: frame k+1 is simulated after frame k's command reached the drive
 resources:
   world:
     type: sim.world
-    params: {world: "${world}", light: "${light}", seed: "${seed}"}
+    params: {world: "${world}", light: "${light}", seed: "${seed}", width: "${camera_width}", height: "${camera_height}"}
 stages:
   camera:
     type: sim.camera
@@ -32,7 +34,7 @@ stages:
     params: {world: world}
   recorder:
     type: record.writer
-    params: {path: "${record}", overwrite: "${overwrite}", camera: "sim.camera 640x480 60deg", fps: 30, only_while_moving: true}
+    params: {path: "${record}", overwrite: "${overwrite}", camera: "sim.camera ${camera_width}x${camera_height} 60deg", fps: 30, only_while_moving: true}
   true_path:
     type: io.csv
     params: {path: "${record}-path.csv"}

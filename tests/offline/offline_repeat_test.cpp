@@ -1,0 +1,97 @@
+// The offline repeat graph end to end on small simulated records with known ground truth: teach and repeat
+// runs are recorded with graphs/sim/teach.yaml (the repeat 8 cm to the side, darker), the ground truth is the
+// nearest teach pose of every repeat pose, and graphs/repeat_offline.yaml must pair them.
+#include <gtest/gtest.h>
+
+#include <yaml-cpp/yaml.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "dichflow/engine.hpp"
+
+namespace fs = std::filesystem;
+
+namespace {
+
+// Figures this implementation reaches (measured; measured on this machine, 2026-12-12); a regression fails the test.
+constexpr double kMinFraction = 0.9;  // measured 1.0
+constexpr double kMaxMae = 2.0;       // measured 1.2 to 1.7 teach images
+
+const std::string kGraphs = std::string(DICHFLOW_SOURCE_DIR) + "/graphs/";
+
+struct PathRow {
+  long frame;
+  double x, y;
+};
+
+std::vector<PathRow> read_path(const fs::path& csv) {
+  std::ifstream in(csv);
+  std::string line;
+  std::getline(in, line);  // frame,stamp,x,y,theta
+  std::vector<PathRow> rows;
+  while (std::getline(in, line)) {
+    std::stringstream ss(line);
+    std::string f, stamp, x, y;
+    std::getline(ss, f, ',');
+    std::getline(ss, stamp, ',');
+    std::getline(ss, x, ',');
+    std::getline(ss, y, ',');
+    rows.push_back({std::stol(f), std::stod(x), std::stod(y)});
+  }
+  return rows;
+}
+
+class OfflineRepeat : public ::testing::Test {
+ protected:
+  fs::path dir = fs::path(DICHFLOW_BINARY_DIR) / "test-work" / "offline_repeat";
+  void SetUp() override {
+    fs::remove_all(dir);
+    fs::create_directories(dir);
+  }
+  void TearDown() override {
+    if (!HasFailure() && !std::getenv("DICHFLOW_KEEP_TEST_OUTPUT")) fs::remove_all(dir);
+  }
+  void run(const std::string& graph, std::vector<dichflow::Override> o) {
+    dichflow::Engine e;
+    auto r = e.load_file(kGraphs + graph, o).run();
+    ASSERT_TRUE(r.ok()) << graph << ": " << r.error;
+  }
+};
+
+TEST_F(OfflineRepeat, PairsASimulatedRepeatRecordWithItsTeachRecord) {
+  const std::vector<dichflow::Override> small{{"camera_width", "320"}, {"camera_height", "240"}};
+  auto teach = small, repeat = small;
+  teach.insert(teach.end(), {{"record", (dir / "teach").string()}, {"route", "1.5,0; 7.5,0"}});
+  repeat.insert(repeat.end(), {{"record", (dir / "repeat").string()}, {"route", "1.5,0.08; 7.5,0.08"}, {"light", "0.8"}, {"seed", "7"}});
+  run("sim/teach.yaml", teach);
+  run("sim/teach.yaml", repeat);
+
+  // Ground truth in the ground-truth tool's format: the teach frame nearest (along x) to every 5th repeat frame.
+  const auto t = read_path(dir / "teach-path.csv");
+  const auto rp = read_path(dir / "repeat-path.csv");
+  ASSERT_GT(t.size(), 500u);
+  {
+    std::ofstream gt(dir / "gt.csv");
+    gt << "teach_frame,repeat_frame,shift_px,image_width\n";
+    for (std::size_t i = 20; i < rp.size(); i += 5) {
+      auto best = std::min_element(t.begin(), t.end(), [&](auto& a, auto& b) { return std::abs(a.x - rp[i].x) < std::abs(b.x - rp[i].x); });
+      gt << best->frame << ',' << rp[i].frame << ",,320\n";
+    }
+  }
+  run("repeat_offline.yaml", {{"teach", (dir / "teach").string()}, {"repeat", (dir / "repeat").string()},
+                              {"output", (dir / "out").string()}, {"ground_truth", (dir / "gt.csv").string()}});
+  for (auto f : {"estimates.csv", "evaluation.csv", "similarity_map.png", "shift_map.png", "summary.yaml"})
+    EXPECT_TRUE(fs::exists(dir / "out" / f)) << f;
+  YAML::Node s = YAML::LoadFile((dir / "out" / "summary.yaml").string());
+  const double fraction = s["pairing_fraction"].as<double>();
+  const double mae = s["pairing_mae"].as<double>();
+  std::cout << "offline repeat, simulated corridor 6 m: pairing within 2 teach images " << fraction << ", MAE " << mae << " images\n";
+  EXPECT_GT(s["with_truth"].as<int>(), 100);
+  EXPECT_GE(fraction, kMinFraction);
+  EXPECT_LE(mae, kMaxMae);
+}
+
+}  // namespace
