@@ -1,3 +1,6 @@
+#include <unistd.h>
+#include <chrono>
+#include <cstdio>
 // The `record` plugin: record.reader (teach record -> image + row streams) and record.writer (image stream +
 // latest command / odometry -> teach record, crash-safe frame by frame). Thin adapters over record_core.
 #include <cmath>
@@ -35,9 +38,12 @@ class Reader : public dichflow::Stage {
     s.param<std::int64_t>("step", 1, "emit every step-th frame").min(1);
     s.param<bool>("verify_crc", true, "check each frame's CRC32 when reading it (~0.2 ms per 640x480 frame); a damaged frame fails the run");
     s.param<bool>("strict", false, "refuse a record whose tail was cut by a crash instead of warning and reading what is complete");
+    s.param<std::string>("progress", "auto", "progress bar on stderr: auto = when stderr is a terminal").choices({"auto", "on", "off"});
     return s;
   }
   void configure(const Config& c) override {
+    const std::string progress = c.get<std::string>("progress");
+    progress_ = progress == "on" || (progress == "auto" && ::isatty(2));
     path_ = c.get<std::string>("path");
     start_ = c.get<std::int64_t>("start");
     count_ = c.get<std::int64_t>("count");
@@ -53,7 +59,11 @@ class Reader : public dichflow::Stage {
     if (reader_->size() == 0) dichflow::log_warn("record.reader: record " + path_ + " has no frames");
   }
   bool produce(ProcessContext& ctx) override {
-    if (next_ >= reader_->size() || (count_ > 0 && emitted_ >= count_)) return false;
+    if (next_ >= reader_->size() || (count_ > 0 && emitted_ >= count_)) {
+      if (progress_) draw_progress(true);
+      return false;
+    }
+    if (progress_) draw_progress(false);
     const rec::FrameRow& r = reader_->row(next_);
     msgs::RecordRow row;
     row.index = next_;
@@ -78,6 +88,24 @@ class Reader : public dichflow::Stage {
   void stop() override { reader_.reset(); }
 
  private:
+  // One line, redrawn at most ten times a second: [#####.....]  45%  540/1200 frames  350 frames/s
+  void draw_progress(bool last) {
+    const auto now = std::chrono::steady_clock::now();
+    if (emitted_ == 0) started_ = now;
+    if (!last && now - drawn_ < std::chrono::milliseconds(100)) return;
+    drawn_ = now;
+    const std::size_t total = count_ > 0 ? std::min<std::size_t>(static_cast<std::size_t>(count_), reader_->size())
+                                         : (reader_->size() - static_cast<std::size_t>(start_) + step_ - 1) / static_cast<std::size_t>(step_);
+    const double frac = total ? std::min(1.0, static_cast<double>(emitted_) / static_cast<double>(total)) : 1.0;
+    const int width = 30, filled = static_cast<int>(frac * width);
+    const double secs = std::chrono::duration<double>(now - started_).count();
+    std::fprintf(stderr, "\r%s [%s%s] %3d%%  %lld/%zu frames  %.0f frames/s%s", path_.c_str(), std::string(filled, '#').c_str(),
+                 std::string(width - filled, '.').c_str(), static_cast<int>(frac * 100), static_cast<long long>(emitted_), total,
+                 secs > 0 ? static_cast<double>(emitted_) / secs : 0.0, last ? "\n" : "");
+    std::fflush(stderr);
+  }
+  bool progress_ = false;
+  std::chrono::steady_clock::time_point started_, drawn_;
   std::string path_;
   std::int64_t start_ = 0, count_ = 0, step_ = 1, emitted_ = 0;
   rec::OpenOptions options_;
