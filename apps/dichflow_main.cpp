@@ -197,23 +197,9 @@ int main(int argc, char** argv) {
   }
 
   dichflow::Graph graph;
-  if (int rc = load(engine, graph_file, sets, graph); rc != kExitOk) return rc;
-
-  if (*check) {
-    std::cout << graph_file << ": ok\n";
-    return kExitOk;
-  }
-  if (*expand) {
-    std::cout << graph.expanded_yaml();
-    return kExitOk;
-  }
-  if (*dot) {
-    std::cout << graph.dot();
-    return kExitOk;
-  }
-
-  // run
+  // For `run`, signals are handled from here on, so that a Ctrl-C while plugins and resources load is not lost.
   std::atomic<int> signals_seen{0};
+  std::atomic<dichflow::Graph*> live{nullptr};  // published once loaded: the signal thread must not race the load
   std::thread signal_thread([&] {
     while (true) {
       int sig = 0;
@@ -223,7 +209,7 @@ int main(int argc, char** argv) {
         std::cerr << "\n" << (sig == SIGINT ? "SIGINT" : "SIGTERM")
                   << ": stopping the graph (sources stop, in-flight frames drain, every stage is stopped); "
                      "press Ctrl-C again to exit at once\n";
-        graph.stop();
+        if (auto* g = live.load()) g->stop();
       } else {
         std::cerr << "second signal: exiting now\n";
         dichflow::run_emergency_hooks();
@@ -231,6 +217,33 @@ int main(int argc, char** argv) {
       }
     }
   });
+  auto finish_signals = [&] {
+    pthread_kill(signal_thread.native_handle(), SIGUSR1);
+    signal_thread.join();
+  };
+  if (int rc = load(engine, graph_file, sets, graph); rc != kExitOk) {
+    finish_signals();
+    return rc;
+  }
+  live.store(&graph);
+  if (signals_seen.load() > 0) graph.stop();  // a signal came while loading: run() stops at once
+
+  if (*check) {
+    finish_signals();
+    std::cout << graph_file << ": ok\n";
+    return kExitOk;
+  }
+  if (*expand) {
+    finish_signals();
+    std::cout << graph.expanded_yaml();
+    return kExitOk;
+  }
+  if (*dot) {
+    finish_signals();
+    std::cout << graph.dot();
+    return kExitOk;
+  }
+
   dichflow::RunOptions options;
   options.collect_stats = true;
   options.drain_timeout = std::chrono::milliseconds(static_cast<long>(drain_timeout * 1000));
@@ -244,8 +257,7 @@ int main(int argc, char** argv) {
   } else if (signals_seen > 0) {
     rc = kExitSignal;
   }
-  pthread_kill(signal_thread.native_handle(), SIGUSR1);
-  signal_thread.join();
+  finish_signals();
   if (result.drain_timed_out) {
     // A stage is stuck; its thread cannot be joined. Leave without running destructors that would wait.
     std::fflush(stdout);

@@ -700,6 +700,10 @@ RunResult Graph::run(const RunOptions& options) {
   auto r = std::make_shared<Running>(*graph_);
   r->options = options;
   std::atomic_store(&running_, r);
+  if (stop_pending_->load()) {  // stop() came before run(): honour it at once
+    r->user_stop = true;
+    r->request_stop();
+  }
   RunResult result = r->execute();
   if (result.drain_timed_out) {
     // A stage is still inside process() and will touch this run's state when it returns: keep that state
@@ -713,6 +717,7 @@ RunResult Graph::run(const RunOptions& options) {
 }
 
 void Graph::stop() {
+  stop_pending_->store(true);
   auto r = std::atomic_load(&running_);
   if (r) {
     r->user_stop = true;

@@ -6,6 +6,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <filesystem>
 #include <fstream>
@@ -69,6 +70,18 @@ Result finish(Proc p) {
   waitpid(p.pid, &status, 0);
   r.rc = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
   return r;
+}
+
+// Reads the child's stdout until `lines` lines arrived (or 20 s passed): the graph is then really running.
+std::string wait_for_lines(Proc& p, int lines) {
+  std::string got;
+  auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+  char c;
+  while (std::count(got.begin(), got.end(), '\n') < lines && std::chrono::steady_clock::now() < deadline) {
+    if (read(p.out, &c, 1) != 1) break;
+    got += c;
+  }
+  return got;
 }
 
 Result run(const std::vector<std::string>& args, const std::map<std::string, std::string>& env = {}) { return finish(spawn(args, env)); }
@@ -176,9 +189,9 @@ TEST_F(Cli, SigintStopsCleanlyAndExits130) {
   // A source blocked like a camera, and a sink whose stop() prints: Ctrl-C must stop the source, drain, stop
   // every stage, and exit promptly.
   auto g = write("b.yaml", "stages:\n  s: {type: test.blocking_source, params: {count: 2}}\n  p: {type: test.expect_count, params: {count: 2}}\n"
-                           "connections: [s.value -> p.in]\n");
+                           "  show: {type: test.print}\nconnections: [s.value -> p.in, s.value -> show.in]\n");
   Proc p = spawn({"run", g});
-  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  ASSERT_EQ(wait_for_lines(p, 2), "frame=0 value=0\nframe=1 value=1\n");  // both frames through: blocked in the source now
   auto t0 = std::chrono::steady_clock::now();
   kill(p.pid, SIGINT);
   Result r = finish(p);
@@ -191,9 +204,9 @@ TEST_F(Cli, SigintStopsCleanlyAndExits130) {
 TEST_F(Cli, SecondSignalExitsAtOnce) {
   // A stage stuck in process(): the first SIGTERM starts a stop that cannot drain; the second exits now.
   auto g = write("s.yaml", "stages:\n  c: {type: test.counter, params: {count: 2}}\n  w: {type: test.work, params: {sleep: 20000}}\n"
-                           "  p: {type: test.print}\nconnections: [c.value -> w.value, w.value -> p.in]\n");
+                           "  p: {type: test.print}\n  show: {type: test.print}\nconnections: [c.value -> w.value, w.value -> p.in, c.value -> show.in]\n");
   Proc p = spawn({"run", g, "--drain-timeout", "30"});
-  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  ASSERT_EQ(wait_for_lines(p, 1), "frame=0 value=0\n");  // running, and w is stuck in frame 0
   kill(p.pid, SIGTERM);
   std::this_thread::sleep_for(std::chrono::milliseconds(200));
   auto t0 = std::chrono::steady_clock::now();

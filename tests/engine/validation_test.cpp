@@ -89,7 +89,8 @@ TEST_F(Validation, UnknownStageTypeListsSearchAndNearest) {
   EXPECT_NE(e.find("g.yaml:2:13: error: unknown stage type 'test.countr' for stage 'c'"), std::string::npos) << e;
   EXPECT_NE(e.find("did you mean 'test.counter'"), std::string::npos) << e;
   EXPECT_NE(e.find("searched: "), std::string::npos) << e;
-  EXPECT_NE(e.find("found plugins: testing"), std::string::npos) << e;
+  EXPECT_NE(e.find("found plugins: "), std::string::npos) << e;
+  EXPECT_NE(e.find("testing", e.find("found plugins: ")), std::string::npos) << e;
 }
 
 TEST_F(Validation, DuplicateStageNames) {

@@ -8,6 +8,7 @@
 // "file:line:column: error: what; hint".
 #pragma once
 
+#include <atomic>
 #include <chrono>
 #include <cstdint>
 #include <filesystem>
@@ -142,7 +143,8 @@ class Graph {
   // Runs to completion: every source ended, or stop() was called, or a stage failed. Never throws for stage
   // errors (they are in the result); creates, configures, starts and always stops every stage.
   RunResult run(const RunOptions& options = {});
-  // Thread-safe and async-signal-tolerant request to stop: sources stop, in-flight frames drain.
+  // Thread-safe request to stop: sources stop, in-flight frames drain. A stop before run() makes run() stop
+  // at once (so a Ctrl-C during start-up is not lost).
   void stop();
 
   std::string expanded_yaml() const;  // the resolved graph after includes, variables and overrides
@@ -153,6 +155,7 @@ class Graph {
   std::shared_ptr<const ResolvedGraph> graph_;
   struct Running;
   std::shared_ptr<Running> running_;
+  std::shared_ptr<std::atomic<bool>> stop_pending_ = std::make_shared<std::atomic<bool>>(false);
 };
 
 class Engine {

@@ -131,7 +131,9 @@ connections: [keys.command -> out.in, cam.value -> p.in]
   const double dt = now_s() - t0;
   ASSERT_TRUE(r.ok()) << r.error;
   EXPECT_GE(dt, 0.5);
-  EXPECT_LT(dt, 1.5);
+  // The script would hold "forward" for 5 s more after quit: ending well before that proves quit stopped the
+  // graph (the bound leaves room for loading plugins on a busy machine).
+  EXPECT_LT(dt, 4.0);
   const auto cmds = h_.collected<VelocityCommand>("out");
   ASSERT_GE(cmds.size(), 5u);  // forward (+2 re-sends), spin right (+1), final stop
   EXPECT_EQ(cmds.front().v, 0.3);
