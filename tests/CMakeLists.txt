@@ -35,3 +35,4 @@ if("sim" MATCHES "^(${DICHFLOW_PLUGIN_FILTER})$" AND "dich" MATCHES "^(${DICHFLO
   set_tests_properties(${offline_repeat_tests_TESTS} PROPERTIES RUN_SERIAL TRUE)
   add_dependencies(offline_repeat_tests dichflow_plugin_sim dichflow_plugin_dich dichflow_plugin_record dichflow_plugin_io)
 endif()
+add_subdirectory(sim_navigation)

@@ -541,22 +541,26 @@ class Parser {
       if (dot == std::string::npos) continue;
       const std::string stage = o.key.substr(0, dot), param = o.key.substr(dot + 1);
       auto it = std::find_if(g.stages.begin(), g.stages.end(), [&](auto& s) { return s.name == stage; });
-      if (it == g.stages.end()) {
+      auto res = std::find_if(g.resources.begin(), g.resources.end(), [&](auto& r) { return r.name == stage; });
+      if (it == g.stages.end() && res == g.resources.end()) {
         std::vector<std::string> names;
         for (auto& s : g.stages) names.push_back(s.name);
-        diags_.error({"<command line>", 0, 0}, "--set " + o.key + "=...: no stage named '" + stage + "'", did_you_mean(stage, names));
+        for (auto& r : g.resources) names.push_back(r.name);
+        diags_.error({"<command line>", 0, 0}, "--set " + o.key + "=...: no stage or resource named '" + stage + "'", did_you_mean(stage, names));
         continue;
       }
+      auto& params = it != g.stages.end() ? it->params : res->params;
+      auto& key_where = it != g.stages.end() ? it->param_key_where : res->param_key_where;
       ScalarDecl s;
       s.text = o.value;
       s.where = {"<command line>", 0, 0};
       s.base_dir = fs::current_path();
       s.from_command_line = true;
-      auto p = std::find_if(it->params.begin(), it->params.end(), [&](auto& kv) { return kv.first == param; });
-      if (p != it->params.end()) p->second = s;
+      auto p = std::find_if(params.begin(), params.end(), [&](auto& kv) { return kv.first == param; });
+      if (p != params.end()) p->second = s;
       else {
-        it->params.emplace_back(param, s);
-        it->param_key_where[param] = s.where;
+        params.emplace_back(param, s);
+        key_where[param] = s.where;
       }
     }
   }

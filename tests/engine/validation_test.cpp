@@ -157,9 +157,19 @@ TEST_F(Validation, UnknownVariable) {
 
 TEST_F(Validation, SetUnknownStageOrVariable) {
   std::string e = errors(kValid, {{"cuont.count", "4"}, {"nn", "1"}});
-  EXPECT_NE(e.find("<command line>: error: --set cuont.count=...: no stage named 'cuont'"), std::string::npos) << e;
+  EXPECT_NE(e.find("<command line>: error: --set cuont.count=...: no stage or resource named 'cuont'"), std::string::npos) << e;
   EXPECT_NE(e.find("did you mean 'count'"), std::string::npos) << e;
   EXPECT_NE(e.find("--set nn=...: the graph declares no variable 'nn'"), std::string::npos) << e;
+}
+
+TEST_F(Validation, SetReachesResourceParameters) {
+  dichflow::ResourceSpec r("t.res", "a resource with one parameter");
+  r.param<std::int64_t>("level", 1, "a level").range(0, 10);
+  engine.add_resource(r);
+  const std::string g = "resources:\n  r: {type: t.res}\nstages:\n  c: {type: test.counter}\n  p: {type: test.print}\nconnections: [c.value -> p.in]\n";
+  EXPECT_NE(engine.load_string(g, {{"r.level", "7"}}, "g.yaml").expanded_yaml().find("level: 7\n"), std::string::npos);
+  std::string e = errors(g, {{"r.level", "70"}});
+  EXPECT_NE(e.find("<command line>: error: resource 'r' (t.res): parameter 'level' is 70, out of range"), std::string::npos) << e;
 }
 
 TEST_F(Validation, SetUnknownParameterIsAnError) {
