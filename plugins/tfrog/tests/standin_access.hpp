@@ -22,6 +22,7 @@ struct Standin {
   void (*reset)() = nullptr;
   int (*set_mode)(const char*) = nullptr;
   void (*release_stalls)() = nullptr;
+  int (*stalled_calls)() = nullptr;
   void (*last_vel)(double*, double*) = nullptr;
   void (*state)(double*, double*, double*, double*, double*) = nullptr;
   void (*limits)(double*, double*, double*, double*) = nullptr;
@@ -34,6 +35,7 @@ struct Standin {
     sym(reset, "dichflow_standin_reset");
     sym(set_mode, "dichflow_standin_set_mode");
     sym(release_stalls, "dichflow_standin_release_stalls");
+    sym(stalled_calls, "dichflow_standin_stalled_calls");
     sym(last_vel, "dichflow_standin_last_vel");
     sym(state, "dichflow_standin_state");
     sym(limits, "dichflow_standin_limits");

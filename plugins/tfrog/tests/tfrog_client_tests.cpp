@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "dichflow/tfrog/client.hpp"
+#include "standin_access.hpp"
 
 using namespace dichflow::tfrog;
 using namespace std::chrono;
@@ -25,46 +26,9 @@ using namespace std::chrono_literals;
 
 namespace {
 
-const std::string kStandinDir = DICHFLOW_YPSPUR_STANDIN_DIR;
-
-struct Standin {
-  void* handle = nullptr;
-  void (*reset)() = nullptr;
-  int (*set_mode)(const char*) = nullptr;
-  void (*release_stalls)() = nullptr;
-  int (*stalled_calls)() = nullptr;
-  void (*last_vel)(double*, double*) = nullptr;
-  void (*state)(double*, double*, double*, double*, double*) = nullptr;
-  void (*limits)(double*, double*, double*, double*) = nullptr;
-
-  Standin() {
-    const std::string file = kStandinDir + "/libypspur.so";
-    handle = dlopen(file.c_str(), RTLD_NOW | RTLD_LOCAL);
-    if (!handle) throw std::runtime_error("cannot load the stand-in " + file + ": " + dlerror());
-    sym(reset, "dichflow_standin_reset");
-    sym(set_mode, "dichflow_standin_set_mode");
-    sym(release_stalls, "dichflow_standin_release_stalls");
-    sym(stalled_calls, "dichflow_standin_stalled_calls");
-    sym(last_vel, "dichflow_standin_last_vel");
-    sym(state, "dichflow_standin_state");
-    sym(limits, "dichflow_standin_limits");
-  }
-  template <class F>
-  void sym(F& f, const char* name) {
-    f = reinterpret_cast<F>(dlsym(handle, name));
-    if (!f) throw std::runtime_error(std::string("stand-in lacks ") + name);
-  }
-  std::pair<double, double> vel() const {
-    double v = 0, w = 0;
-    last_vel(&v, &w);
-    return {v, w};
-  }
-};
-
-Standin& standin() {
-  static Standin s;  // dlopen'ed once; the handle is shared with the client's (same file)
-  return s;
-}
+using tfrog_test::kStandinDir;
+using tfrog_test::Standin;
+using tfrog_test::standin;
 
 struct LogLine {
   double t = 0;
