@@ -17,6 +17,14 @@ variables:
   lambda: 0.98
   w_c: 16
   initial: start_of_route   # or global_search (kidnapped robot)
+  max_arois: 30             # aROI cap (0 = all, thesis) and cutoff fraction of the maximum saliency
+  aroi_cutoff: 0.02
+  normalise_rows: false
+  slope_min: 0
+  slope_max: 3
+  global_exhaustive_below: 0
+  global_min_confidence: 0.25
+  shift_w_r: "${w_r}"       # Eq. 3.16 pairs summed by the shift; Table 5.1: the same w_r as the pairing
 
 stages:
   difference:
@@ -24,13 +32,15 @@ stages:
     params: {delta: "${delta}", tau: "${tau}", width: "${width}", height: "${height}"}
   arois:
     type: dich.arois
-    params: {alpha: "${alpha}"}
+    params: {alpha: "${alpha}", max_count: "${max_arois}", cutoff: "${aroi_cutoff}"}
   pairing:
     type: dich.pairing
-    params: {memory: "${memory}", beta: "${beta}", w_r: "${w_r}", w_t: "${w_t}", lambda: "${lambda}", initial: "${initial}"}
+    params: {memory: "${memory}", beta: "${beta}", w_r: "${w_r}", w_t: "${w_t}", lambda: "${lambda}", initial: "${initial}",
+             normalise_rows: "${normalise_rows}", slope_min: "${slope_min}", slope_max: "${slope_max}",
+             global_exhaustive_below: "${global_exhaustive_below}", global_min_confidence: "${global_min_confidence}"}
   shift:
     type: dich.shift
-    params: {memory: "${memory}", w_c: "${w_c}", w_r: "${w_r}"}
+    params: {memory: "${memory}", w_c: "${w_c}", w_r: "${shift_w_r}"}
 
 connections:
   - difference.difference -> arois.difference

@@ -10,6 +10,7 @@ variables:
   route: "1.5,0; 21.5,0"        # 20 m down the middle of the corridor
   v: 0.3                        # Table 5.1
   light: 1.0
+  fov: 60                       # camera horizontal field of view, deg (the repeat must use the same)
   seed: 1
   record: ../../out/sim/teach   # the teach record directory (relative paths given with --set: to the current directory)
   overwrite: false              # refuse to replace an existing record unless told
@@ -21,7 +22,8 @@ settings:
 resources:
   world:
     type: sim.world
-    params: {world: "${world}", light: "${light}", seed: "${seed}", width: "${camera_width}", height: "${camera_height}"}
+    params: {world: "${world}", light: "${light}", seed: "${seed}", width: "${camera_width}", height: "${camera_height}",
+             fov: "${fov}"}
 stages:
   camera:
     type: sim.camera
@@ -34,7 +36,7 @@ stages:
     params: {world: world}
   recorder:
     type: record.writer
-    params: {path: "${record}", overwrite: "${overwrite}", camera: "sim.camera ${camera_width}x${camera_height} 60deg", fps: 30, only_while_moving: true}
+    params: {path: "${record}", overwrite: "${overwrite}", camera: "sim.camera ${camera_width}x${camera_height} ${fov}deg", fps: 30, only_while_moving: true}
   true_path:
     type: io.csv
     params: {path: "${record}-path.csv"}

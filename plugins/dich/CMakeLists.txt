@@ -30,6 +30,10 @@ if(DICHFLOW_BUILD_BENCHMARKS)
   add_executable(dich_algo_bench bench/bench_dich.cpp)
   target_link_libraries(dich_algo_bench PRIVATE dich_algo opencv_imgproc TBB::tbb)
   target_compile_options(dich_algo_bench PRIVATE ${DICHFLOW_WARNINGS})
+  # Corridor exploration: similarity matrix / J montage PNGs and accuracies for any parameter set (key=value).
+  add_executable(dich_corridor_explore bench/corridor_explore.cpp)
+  target_link_libraries(dich_corridor_explore PRIVATE dich_algo opencv_imgcodecs opencv_imgproc)
+  target_compile_options(dich_corridor_explore PRIVATE ${DICHFLOW_WARNINGS})
 endif()
 
 # The engine plugin (thin stage adapters over dich_algo). It reads teach records (plugins/record) and draws

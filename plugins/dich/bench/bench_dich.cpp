@@ -4,6 +4,7 @@
 //  (c) TeachMemory bytes per J and warm-cache start-up for 1000 images
 //  (d) difference image time per 640x480 camera frame
 // Usage: dich_algo_bench [cache_dir]   (default: <tmp>/dich_bench_cache, removed at the end)
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -15,6 +16,7 @@
 #include <tbb/task_arena.h>
 
 #include "dich/localizer.hpp"
+#include "dich/similarity.hpp"
 #include "dich/synthetic.hpp"
 #include "dich/teach_memory.hpp"
 
@@ -22,6 +24,12 @@ using namespace dich;
 using Clock = std::chrono::steady_clock;
 
 namespace {
+
+double median(std::vector<double> v) {
+  if (v.empty()) return 0.0;
+  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+  return v[v.size() / 2];
+}
 
 double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
 
@@ -136,10 +144,12 @@ int main(int argc, char** argv) {
     SyntheticSequence rep_seq(scene, 5 * 140 + 1, 0, 2, 0, 1.0, 4, "bench-repeat");
     const auto rep = difference_images(rep_seq, dp);
     const int warm = 20;
+    double median_1 = 0;
     for (int threads : {1, 2}) {
       tbb::task_arena arena(threads);
       Localizer loc(mem, lp);
       double ours = 0, base_col = 0, base_map = 0;
+      std::vector<double> ours_steps, base_steps_ms;  // per-step times: the median resists load spikes
       size_t evals = 0, arois = 0, steps = 0, base_steps = 0, map_steps = 0;
       arena.execute([&] {
         for (const auto& J : rep) {
@@ -148,6 +158,7 @@ int main(int argc, char** argv) {
           const double ms = ms_since(t);
           if (static_cast<int>(J.index) < warm) continue;
           ours += ms;
+          ours_steps.push_back(ms);
           evals += r.pairing.evaluations;
           arois += r.pairing.arois;
           ++steps;
@@ -162,6 +173,7 @@ int main(int argc, char** argv) {
             std::vector<float> sv;
             baseline_shift(mem->image(r.pairing.teach_index), J.image, lp.shift.w_c, sv);
             base_col += ms_since(t);
+            base_steps_ms.push_back(ms_since(t));
             ++base_steps;
             if (sink < -1e9) std::printf("?");
             if (map_steps < 2 && J.index % 50 == 0) {  // plain Eq. 3.11: the whole w_t x w_r map every step
@@ -178,13 +190,20 @@ int main(int argc, char** argv) {
           }
         }
       });
-      std::printf("(a) pairing+shift per repeat J, %d thread(s): %.2f ms (mean over %zu J's; %.1f S(i,j) computed "
-                  "and %.1f aROIs per J)\n", threads, ours / steps, steps, double(evals) / steps, double(arois) / steps);
+      const double med = median(ours_steps);
+      std::printf("(a) pairing+shift per repeat J, %d thread(s), NCC kernel %d: %.2f ms mean, %.2f ms median (over "
+                  "%zu J's; %.1f S(i,j) computed and %.1f aROIs per J)\n", threads,
+                  static_cast<int>(resolve_kernel(lp.similarity.kernel)), ours / steps, med, steps,
+                  double(evals) / steps, double(arois) / steps);
       if (threads == 1) {
-        std::printf("(a) baseline matchTemplate, 1 thread: new column (w_t x aROIs) + shift: %.2f ms per J "
-                    "-> ours is %.1fx faster\n", base_col / base_steps, (base_col / base_steps) / (ours / steps));
+        median_1 = med;
+        std::printf("(a) baseline matchTemplate, 1 thread: new column (w_t x aROIs) + shift: %.2f ms mean, %.2f ms "
+                    "median per J -> ours is %.1fx (mean) / %.1fx (median) faster\n", base_col / base_steps,
+                    median(base_steps_ms), (base_col / base_steps) / (ours / steps), median(base_steps_ms) / med);
         std::printf("(a) baseline matchTemplate, 1 thread: whole w_t x w_r map every J (plain Eq. 3.11): %.0f ms per J "
                     "-> ours is %.0fx faster\n", base_map / map_steps, (base_map / map_steps) / (ours / steps));
+      } else {
+        std::printf("(a) %d threads vs 1: %.2fx (medians)\n", threads, median_1 / med);
       }
     }
   }

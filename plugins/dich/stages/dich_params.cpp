@@ -16,6 +16,7 @@ void declare_difference(dichflow::ParamDeclarations& d) {
   d.param<std::string>("threshold_at", "camera", "threshold at camera resolution then area-sum down [camera], or difference at J size [j]")
       .choices({"camera", "j"});
   d.param<std::int64_t>("area_levels", def.area_levels, "camera threshold only: J gain per fully changed cell and map; 0 = automatic").range(0, 255);
+  d.param<double>("blur_sigma", def.blur_sigma, "Gaussian pre-blur of the luminance before differencing (0 = none, thesis)").range(0, 20).unit("camera px");
 }
 
 dich::DifferenceParams read_difference(const dichflow::Config& c) {
@@ -28,6 +29,7 @@ dich::DifferenceParams read_difference(const dichflow::Config& c) {
   p.log_offset = c.get<double>("log_offset");
   p.threshold_at = c.get<std::string>("threshold_at") == "j" ? dich::ThresholdAt::j_resolution : dich::ThresholdAt::camera_area_sum;
   p.area_levels = c.get<int>("area_levels");
+  p.blur_sigma = c.get<double>("blur_sigma");
   p.validate();
   return p;
 }
@@ -64,6 +66,7 @@ void declare_pairing(dichflow::ParamDeclarations& d) {
   d.param<double>("slope_max", p.slope_max, "largest accepted trend slope").range(0, 100);
   d.param<std::int64_t>("candidates_per_column", p.candidates_per_column, "trend candidate points per similarity column").range(1, 1000);
   d.param<std::int64_t>("min_columns", p.min_columns, "repeat images before the first fit").range(2, 10000);
+  d.param<bool>("normalise_rows", p.normalise_rows, "normalise each teach row of the similarity map (teach images with large changed areas otherwise score high against everything)");
   d.param<double>("min_inlier_fraction", p.min_inlier_fraction, "fraction of columns with an inlier for a consensus; below: lost").range(0, 1);
   d.param<std::string>("initial", "start_of_route", "first trend: start at m0, b0 [start_of_route], or search the whole record [global_search, kidnapped robot]")
       .choices({"start_of_route", "global_search"});
@@ -71,6 +74,7 @@ void declare_pairing(dichflow::ParamDeclarations& d) {
   d.param<double>("initial_intercept", p.initial_intercept, "start_of_route: b0 (teach index paired with repeat index 0)").unit("teach images");
   d.param<std::int64_t>("global_min_columns", p.global.min_columns, "global search: repeat images needed before it is tried").range(1, 10000);
   d.param<double>("global_min_confidence", p.global.min_confidence, "global search: accept only at or above this confidence, else report 'searching'").range(0, 1);
+  d.param<std::int64_t>("global_exhaustive_below", p.global.exhaustive_below, "global search: records shorter than this are searched with the full similarity instead of coarse descriptors (0 = never)").min(0);
   d.param<std::int64_t>("global_candidates", p.global.candidates, "global search: coarse candidates verified with the full similarity").range(1, 1000);
   d.param<std::string>("global_slopes", "0.5,0.75,1,1.25,1.5,2,2.5,3", "global search: slopes tried by the coarse line search (comma-separated)");
 }
@@ -89,6 +93,8 @@ void read_pairing(const dichflow::Config& c, dich::SimilarityParams& s, dich::Pa
   p.candidates_per_column = c.get<int>("candidates_per_column");
   p.min_columns = c.get<int>("min_columns");
   p.min_inlier_fraction = c.get<double>("min_inlier_fraction");
+  p.normalise_rows = c.get<bool>("normalise_rows");
+  p.global.exhaustive_below = c.get<int>("global_exhaustive_below");
   p.initial = c.get<std::string>("initial") == "global_search" ? dich::InitialMode::global_search : dich::InitialMode::start_of_route;
   p.initial_slope = c.get<double>("initial_slope");
   p.initial_intercept = c.get<double>("initial_intercept");

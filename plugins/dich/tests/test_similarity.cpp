@@ -4,6 +4,7 @@
 #include <opencv2/core.hpp>
 
 #include <cmath>
+#include <cstdio>
 #include <random>
 
 #include "dich/shift.hpp"
@@ -93,6 +94,49 @@ TEST(Similarity, NeighbourhoodNccEqualsDirectFormula) {
         EXPECT_NEAR(similarity(tf, rf, BorderMode::clip), sum_clip, 1e-4);
       }
     }
+  }
+}
+
+// The int8 kernels (AVX2, AVX-512 VNNI) against the float reference: cross terms are exact integers in all of
+// them, so every NCC must be identical, for dense and sparse J's, several l / beta (one or more SIMD chunks, an
+// odd number of offset rows), both border modes, and values > 127 (the int8 path must step aside).
+TEST(Similarity, IntegerKernelsEqualFloatReference) {
+  std::mt19937 rng(24);
+  std::printf("NCC kernel on this CPU: %d (1 float, 2 avx2, 3 vnni512)\n", static_cast<int>(resolve_kernel(NccKernel::automatic)));
+  struct Case {
+    int w, h, density, maxv, alpha, beta;
+  };
+  for (const Case c : {Case{256, 192, 80, 30, 12, 12}, Case{96, 70, 10, 5, 4, 30}, Case{80, 60, 45, 127, 6, 4},
+                       Case{120, 90, 30, 200, 6, 9}, Case{64, 48, 60, 3, 2, 0}}) {
+    const cv::Mat teach = sparse_random(rng, c.w, c.h, c.density, c.maxv);
+    const cv::Mat repeat = sparse_random(rng, c.w, c.h, c.density, c.maxv);
+    AroiParams ap;
+    ap.alpha = c.alpha;
+    ap.max_count = 40;
+    ap.cutoff = 0.0;
+    const TeachFeatures tf(teach, ap.side(), c.beta);
+    const RepeatFeatures rf = make_repeat_features(repeat, ap);
+    ASSERT_FALSE(rf.templates.empty());
+    EXPECT_EQ(tf.small_, c.maxv <= 127);
+    const int nd = 2 * c.beta + 1;
+    std::vector<float> ref(nd * nd), got(nd * nd);
+    for (size_t k = 0; k < rf.templates.size(); ++k)
+      for (auto border : {BorderMode::zero_pad, BorderMode::clip}) {
+        neighbourhood_ncc(tf, rf, k, border, ref.data(), NccKernel::float_simd);
+        for (auto kernel : {NccKernel::avx2, NccKernel::vnni512, NccKernel::automatic}) {
+          neighbourhood_ncc(tf, rf, k, border, got.data(), kernel);
+          for (int o = 0; o < nd * nd; ++o) {
+            if (std::isnan(ref[o])) {
+              ASSERT_TRUE(std::isnan(got[o]));
+              continue;
+            }
+            ASSERT_EQ(got[o], ref[o]) << "case " << c.w << "x" << c.h << " beta " << c.beta << " k " << k
+                                      << " offset " << o << " kernel " << static_cast<int>(kernel);
+          }
+          // The VNNI path has its own vector epilogue (fused multiply-add rounding may differ by an ulp).
+          EXPECT_NEAR(aroi_similarity(tf, rf, k, border, kernel), aroi_similarity(tf, rf, k, border, NccKernel::float_simd), 1e-6);
+        }
+      }
   }
 }
 

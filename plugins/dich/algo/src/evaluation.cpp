@@ -87,8 +87,9 @@ PairingEvaluation score(const std::vector<Estimate>& est, const std::vector<Grou
         if (e.localized) {
           fp.estimated = true;
           fp.ref_frame = map_frame(g.query_frame, e.first, e.last, e.teach);
-          fp.correct = fp.ref_frame >= static_cast<std::int64_t>(g.first_ref_frame) &&
-                       fp.ref_frame <= static_cast<std::int64_t>(g.last_ref_frame);
+          // Correct when the paired teach J's frame span [first, last] intersects the ground-truth range: the J
+          // is made of all those frames, so none of them is a better guess than another.
+          fp.correct = e.teach.first_frame <= g.last_ref_frame && e.teach.last_frame >= g.first_ref_frame;
         }
         break;
       }

@@ -6,6 +6,7 @@
 #include <numeric>
 #include <random>
 
+#include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
 #include "dich/teach_memory.hpp"
@@ -112,21 +113,25 @@ size_t PairingTracker::ensure(std::int64_t lo, std::int64_t hi, size_t first_ent
     for (std::int64_t i = lo; i < hi; ++i)
       if (!history_[e].s.count(static_cast<std::uint32_t>(i)))
         todo.emplace_back(static_cast<std::uint32_t>(i), static_cast<std::uint32_t>(e));
-  if (todo.empty()) return 0;
-  // Group by teach image so a task fetches its TeachFeatures once.
+  compute_cells(todo);
+  return todo.size();
+}
+
+// Fills S for the (teach i, entry) cells, in parallel over cells, so the work balances freely over threads (one
+// new repeat column = w_t cells of different teach images; one new teach row = w_r cells of one image). The
+// cache builds a teach image that newly entered the window once, whichever thread asks first.
+void PairingTracker::compute_cells(std::vector<std::pair<std::uint32_t, std::uint32_t>>& todo) {
+  if (todo.empty()) return;
   std::sort(todo.begin(), todo.end());
   std::vector<float> out(todo.size());
-  std::vector<size_t> starts;
-  for (size_t k = 0; k < todo.size(); ++k)
-    if (k == 0 || todo[k].first != todo[k - 1].first) starts.push_back(k);
-  starts.push_back(todo.size());
-  tbb::parallel_for(size_t(0), starts.size() - 1, [&](size_t g) {
-    auto tf = cache_.get(todo[starts[g]].first);
-    for (size_t k = starts[g]; k < starts[g + 1]; ++k)
-      out[k] = static_cast<float>(similarity(*tf, history_[todo[k].second].features, sim_.border));
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, todo.size(), 2), [&](const tbb::blocked_range<size_t>& r) {
+    std::shared_ptr<const TeachFeatures> tf;
+    for (size_t k = r.begin(); k != r.end(); ++k) {
+      if (!tf || k == r.begin() || todo[k].first != todo[k - 1].first) tf = cache_.get(todo[k].first);
+      out[k] = static_cast<float>(similarity(*tf, history_[todo[k].second].features, sim_.border, sim_.kernel));
+    }
   });
   for (size_t k = 0; k < todo.size(); ++k) history_[todo[k].second].s[todo[k].first] = out[k];
-  return todo.size();
 }
 
 PairingTracker::Fit PairingTracker::fit(std::int64_t lo, std::int64_t hi, size_t first_entry,
@@ -401,18 +406,7 @@ bool PairingTracker::global_search(size_t& evaluations) {
       for (std::int64_t i = blo[e]; i < bhi[e]; ++i)
         if (!history_[first + e].s.count(static_cast<std::uint32_t>(i)))
           todo.emplace_back(static_cast<std::uint32_t>(i), static_cast<std::uint32_t>(first + e));
-    std::sort(todo.begin(), todo.end());
-    std::vector<float> out(todo.size());
-    std::vector<size_t> starts;
-    for (size_t k = 0; k < todo.size(); ++k)
-      if (k == 0 || todo[k].first != todo[k - 1].first) starts.push_back(k);
-    starts.push_back(todo.size());
-    tbb::parallel_for(size_t(0), starts.size() - 1, [&](size_t q) {
-      auto tf = cache_.get(todo[starts[q]].first);
-      for (size_t k = starts[q]; k < starts[q + 1]; ++k)
-        out[k] = static_cast<float>(similarity(*tf, history_[todo[k].second].features, sim_.border));
-    });
-    for (size_t k = 0; k < todo.size(); ++k) history_[todo[k].second].s[todo[k].first] = out[k];
+    compute_cells(todo);
     evaluations += todo.size();
 
     const Fit f = fit(0, 0, first, &blo, &bhi, history_.back().j ^ static_cast<std::uint64_t>(ie) << 20);

@@ -53,6 +53,9 @@ void SimilarityParams::validate() const {
   if (beta < 0 || beta > 63) fail("SimilarityParams.beta", "in 0..63", beta);
   if (border != BorderMode::zero_pad && border != BorderMode::clip)
     fail("SimilarityParams.border", "zero_pad or clip", static_cast<int>(border));
+  if (kernel != NccKernel::automatic && kernel != NccKernel::float_simd && kernel != NccKernel::avx2 &&
+      kernel != NccKernel::vnni512)
+    fail("SimilarityParams.kernel", "automatic, float_simd, avx2 or vnni512", static_cast<int>(kernel));
   if (teach_cache_images < 0) fail("SimilarityParams.teach_cache_images", ">= 0 (0 = automatic)", teach_cache_images);
 }
 

@@ -4,6 +4,8 @@
 #include <cmath>
 #include <string>
 
+#include <tbb/parallel_for.h>
+
 namespace dich {
 namespace {
 
@@ -59,12 +61,13 @@ std::vector<float> shift_likelihood(const cv::Mat& teach, const cv::Mat& repeat,
     sum_r[x] = a;
     inv_r[x] = var_n > 0.5 ? std::sqrt(n / var_n) : 0.0;  // integer data: var_n is 0 or >= 1
   }
-  std::vector<int> rows, cols;
-  std::vector<float> vals, acc((nx + 15) / 16 * 16);
-  for (int k = 0; k < W / w_c; ++k) {
-    rows.clear();
-    cols.clear();
-    vals.clear();
+  // One task per teach column block (TBB); each block's NCC row is kept and the rows are added in block order,
+  // so the sum is the same for any thread count.
+  const int blocks = W / w_c;
+  std::vector<std::vector<float>> block_ncc(static_cast<size_t>(blocks));
+  tbb::parallel_for(0, blocks, [&](int k) {
+    std::vector<int> rows, cols;
+    std::vector<float> vals, acc((nx + 15) / 16 * 16, 0.0f);
     double a = 0, b = 0;
     for (int r = 0; r < H; ++r) {
       const std::uint8_t* p = teach.ptr<std::uint8_t>(r) + k * w_c;
@@ -78,14 +81,16 @@ std::vector<float> shift_likelihood(const cv::Mat& teach, const cv::Mat& repeat,
         }
     }
     const double var_n = n * b - a * a;
-    if (var_n < 0.5) continue;  // flat teach column: NCC 0 at every offset
+    if (var_n < 0.5) return;  // flat teach column: NCC 0 at every offset
     const double inv_t = std::sqrt(n / var_n), mean_t = a / n;
-    std::fill(acc.begin(), acc.end(), 0.0f);
     block_cross(rep.data(), stride, rows.data(), cols.data(), vals.data(), vals.size(), nx, acc.data());
-    for (int x = 0; x < nx; ++x) {
-      const double ncc = (acc[x] - mean_t * sum_r[x]) * inv_t * inv_r[x];
-      s[static_cast<size_t>(x - k * w_c + max_shift)] += static_cast<float>(ncc);
-    }
+    std::vector<float>& out = block_ncc[static_cast<size_t>(k)];
+    out.resize(static_cast<size_t>(nx));
+    for (int x = 0; x < nx; ++x) out[x] = static_cast<float>((acc[x] - mean_t * sum_r[x]) * inv_t * inv_r[x]);
+  });
+  for (int k = 0; k < blocks; ++k) {
+    const std::vector<float>& v = block_ncc[static_cast<size_t>(k)];
+    for (int x = 0; x < static_cast<int>(v.size()); ++x) s[static_cast<size_t>(x - k * w_c + max_shift)] += v[x];
   }
   return s;
 }

@@ -5,6 +5,8 @@
 #include <cstring>
 #include <limits>
 
+#include <immintrin.h>
+
 #include <opencv2/core.hpp>
 
 #include "dich/teach_memory.hpp"
@@ -69,6 +71,125 @@ void cross_terms(const float* __restrict padded, size_t stride, const std::uint1
   }
 }
 
+// ---- int8 kernels ---------------------------------------------------------------------------------------
+// Dense template x quad-interleaved teach rows: lane x of a 32-bit vector holds teach bytes x ... x+3 and the
+// broadcast template word holds template columns 4q ... 4q+3, so one multiply-accumulate instruction adds four
+// template columns to 16 (AVX-512) or 8 (AVX2) offsets at once, exactly in int32. Four offset rows (dy) x two
+// 16-offset chunks are accumulated per pass (8 independent accumulators hide the latency); the template word
+// is loaded once per pass and an all-zero word is skipped. Output: int32 cross terms, rows of n16*16 offsets.
+constexpr int kMaxRowsPerPass = 5;  // buffers and spare rows are sized for the largest pass
+
+// Offset rows per pass: 5 when it divides 2*beta+1 (Table 5.1: 25 rows, no wasted row), else 4.
+inline int rows_per_pass(int nd) { return nd % 5 == 0 ? 5 : 4; }
+
+template <int DY>
+__attribute__((target("avx512f,avx512bw,avx512vnni")))
+void cross_terms_vnni512_t(const std::uint32_t* __restrict quad, size_t qs, int u, int v, int l, int nd, int n16,
+                           const std::uint32_t* __restrict tq, int nq, std::int32_t* __restrict out) {
+  const size_t ow = static_cast<size_t>(n16) * 16;
+  for (int dy0 = 0; dy0 < nd; dy0 += DY) {
+    for (int ch = 0; ch < n16; ch += 2) {
+      __m512i a[DY][2];
+      for (auto& x : a) x[0] = x[1] = _mm512_setzero_si512();
+      for (int r = 0; r < l; ++r) {
+        const std::uint32_t* trow = tq + static_cast<size_t>(r) * nq;
+        const std::uint32_t* base = quad + static_cast<size_t>(u + r + dy0) * qs + v + ch * 16;
+        for (int q = 0; q < nq; ++q) {
+          if (!trow[q]) continue;
+          const __m512i t = _mm512_set1_epi32(static_cast<int>(trow[q]));
+          const std::uint32_t* b = base + 4 * q;
+          for (int d = 0; d < DY; ++d) {
+            a[d][0] = _mm512_dpbusd_epi32(a[d][0], _mm512_loadu_si512(b + d * qs), t);
+            a[d][1] = _mm512_dpbusd_epi32(a[d][1], _mm512_loadu_si512(b + d * qs + 16), t);
+          }
+        }
+      }
+      for (int d = 0; d < DY; ++d) {
+        std::int32_t* o = out + static_cast<size_t>(dy0 + d) * ow + ch * 16;
+        _mm512_storeu_si512(o, a[d][0]);
+        _mm512_storeu_si512(o + 16, a[d][1]);
+      }
+    }
+  }
+}
+
+void cross_terms_vnni512(const std::uint32_t* quad, size_t qs, int u, int v, int l, int nd, int n16,
+                         const std::uint32_t* tq, int nq, std::int32_t* out) {
+  if (rows_per_pass(nd) == 5)
+    cross_terms_vnni512_t<5>(quad, qs, u, v, l, nd, n16, tq, nq, out);
+  else
+    cross_terms_vnni512_t<4>(quad, qs, u, v, l, nd, n16, tq, nq, out);
+}
+
+// AVX2: maddubs (u8 x s8 -> pairs summed in int16) then madd with ones (-> int32). Exact because teach and
+// template values are <= 127: a pair sum is at most 2 * 127 * 127 = 32258 < 32767.
+__attribute__((target("avx2")))
+void cross_terms_avx2(const std::uint32_t* __restrict quad, size_t qs, int u, int v, int l, int nd, int n16,
+                      const std::uint32_t* __restrict tq, int nq, std::int32_t* __restrict out) {
+  const size_t ow = static_cast<size_t>(n16) * 16;
+  const __m256i ones = _mm256_set1_epi16(1);
+  for (int dy0 = 0; dy0 < nd; dy0 += 2) {
+    for (int ch = 0; ch < n16; ++ch) {
+      __m256i a[2][2];
+      for (auto& x : a) x[0] = x[1] = _mm256_setzero_si256();
+      for (int r = 0; r < l; ++r) {
+        const std::uint32_t* trow = tq + static_cast<size_t>(r) * nq;
+        const std::uint32_t* base = quad + static_cast<size_t>(u + r + dy0) * qs + v + ch * 16;
+        for (int q = 0; q < nq; ++q) {
+          if (!trow[q]) continue;
+          const __m256i t = _mm256_set1_epi32(static_cast<int>(trow[q]));
+          const std::uint32_t* b = base + 4 * q;
+          for (int d = 0; d < 2; ++d)
+            for (int h = 0; h < 2; ++h) {
+              const __m256i x = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(b + d * qs + h * 8));
+              a[d][h] = _mm256_add_epi32(a[d][h], _mm256_madd_epi16(_mm256_maddubs_epi16(x, t), ones));
+            }
+        }
+      }
+      for (int d = 0; d < 2; ++d) {
+        std::int32_t* o = out + static_cast<size_t>(dy0 + d) * ow + ch * 16;
+        _mm256_storeu_si256(reinterpret_cast<__m256i*>(o), a[d][0]);
+        _mm256_storeu_si256(reinterpret_cast<__m256i*>(o + 8), a[d][1]);
+      }
+    }
+  }
+}
+
+// GCC 12's AVX-512 headers trip -Wuninitialized on their own _mm512_undefined_* placeholders.
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wuninitialized"
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+// max over the valid offsets of (cross - mean_t * window_sum) * inv_t * window_inv, straight from the int32
+// cross terms (rows of ow offsets), 16 offsets per step; -inf when no offset is valid.
+__attribute__((target("avx512f,avx512bw,avx512vnni")))
+float best_ncc_avx512(const std::int32_t* __restrict cross, size_t ow, const float* __restrict ws,
+                      const float* __restrict wi, size_t wstride, int dy0, int dy1, int dx0, int dx1, float mean,
+                      float inv_t) {
+  __m512 best = _mm512_set1_ps(-std::numeric_limits<float>::infinity());
+  const __m512 vm = _mm512_set1_ps(mean), vt = _mm512_set1_ps(inv_t);
+  for (int dy = dy0; dy < dy1; ++dy) {
+    const std::int32_t* c = cross + static_cast<size_t>(dy) * ow;
+    const float* s = ws + static_cast<size_t>(dy) * wstride;
+    const float* w = wi + static_cast<size_t>(dy) * wstride;
+    for (int x = dx0; x < dx1; x += 16) {
+      const __mmask16 m = static_cast<__mmask16>(dx1 - x >= 16 ? 0xFFFF : (1u << (dx1 - x)) - 1u);
+      const __m512 a = _mm512_cvtepi32_ps(_mm512_maskz_loadu_epi32(m, c + x));
+      const __m512 num = _mm512_fnmadd_ps(vm, _mm512_maskz_loadu_ps(m, s + x), a);
+      const __m512 v = _mm512_mul_ps(_mm512_mul_ps(num, vt), _mm512_maskz_loadu_ps(m, w + x));
+      best = _mm512_mask_max_ps(best, m, best, v);
+    }
+  }
+  return _mm512_reduce_max_ps(best);
+}
+#pragma GCC diagnostic pop
+
+NccKernel detect_kernel() {
+  __builtin_cpu_init();
+  if (__builtin_cpu_supports("avx512vnni") && __builtin_cpu_supports("avx512bw")) return NccKernel::vnni512;
+  if (__builtin_cpu_supports("avx2")) return NccKernel::avx2;
+  return NccKernel::float_simd;
+}
+
 struct Kernel {
   int nd, n_chunks;
 };
@@ -101,9 +222,36 @@ void for_each_ncc(const TeachFeatures& t, const RepeatFeatures::Template& tp, co
   }
 }
 
-void compute_cross(const TeachFeatures& t, const RepeatFeatures& rf, size_t k, Kernel ks, std::vector<float>& acc) {
+// int8 path: int32 cross terms in iacc (rows of 2*n_chunks*16 offsets); false when it does not apply.
+bool compute_cross_int(const TeachFeatures& t, const RepeatFeatures& rf, size_t k, Kernel ks, NccKernel kernel,
+                       std::vector<std::int32_t>& iacc) {
+  const auto& tp = rf.templates[k];
+  if (kernel == NccKernel::float_simd || !t.small_ || !tp.small || t.quad_.empty()) return false;
+  {
+    // Rows rounded up to whole passes; the padding rows are computed (from the spare rows) and dropped.
+    const int n16 = 2 * ks.n_chunks;
+    const int rows = (ks.nd + kMaxRowsPerPass - 1) / kMaxRowsPerPass * kMaxRowsPerPass + kMaxRowsPerPass;
+    iacc.resize(static_cast<size_t>(rows) * n16 * 16);
+    const std::uint32_t* tq = rf.quads.data() + tp.first_quad;
+    if (kernel == NccKernel::vnni512)
+      cross_terms_vnni512(t.quad_.data(), t.quad_stride_, tp.roi.row, tp.roi.col, t.l_, ks.nd, n16, tq,
+                          rf.quads_per_row, iacc.data());
+    else
+      cross_terms_avx2(t.quad_.data(), t.quad_stride_, tp.roi.row, tp.roi.col, t.l_, ks.nd, n16, tq,
+                       rf.quads_per_row, iacc.data());
+  }
+  return true;
+}
+
+void compute_cross(const TeachFeatures& t, const RepeatFeatures& rf, size_t k, Kernel ks, NccKernel kernel,
+                   std::vector<float>& acc) {
   const auto& tp = rf.templates[k];
   acc.resize(static_cast<size_t>(ks.nd) * ks.n_chunks * kLanes);
+  thread_local std::vector<std::int32_t> iacc;
+  if (compute_cross_int(t, rf, k, ks, resolve_kernel(kernel), iacc)) {
+    for (size_t i = 0; i < acc.size(); ++i) acc[i] = static_cast<float>(iacc[i]);
+    return;
+  }
   cross_terms(t.padded_.data(), t.stride_, t.row_prefix_.data(), t.prefix_stride_, tp.roi.row, tp.roi.col, t.l_,
               t.beta_, rf.pixels.data(), rf.row_start.data() + tp.first_row, ks.n_chunks, acc.data());
 }
@@ -126,10 +274,21 @@ RepeatFeatures make_repeat_features(const cv::Mat& J, const AroiParams& params) 
   const std::vector<Aroi> arois = select_arois(J, params);
   const int l = params.side();
   const double n = static_cast<double>(l) * l;
+  rf.quads_per_row = (l + 3) / 4;
   for (const Aroi& a : arois) {
     RepeatFeatures::Template tp;
     tp.roi = a;
     tp.first_row = static_cast<std::uint32_t>(rf.row_start.size());
+    tp.first_quad = static_cast<std::uint32_t>(rf.quads.size());
+    rf.quads.resize(rf.quads.size() + static_cast<size_t>(l) * rf.quads_per_row, 0u);
+    std::uint32_t* tq = rf.quads.data() + tp.first_quad;
+    for (int r = 0; r < l; ++r) {
+      const std::uint8_t* p = J.ptr<std::uint8_t>(a.row + r) + a.col;
+      for (int c = 0; c < l; ++c) {
+        if (p[c] > 127) tp.small = false;
+        tq[r * rf.quads_per_row + c / 4] |= static_cast<std::uint32_t>(p[c]) << (8 * (c % 4));
+      }
+    }
     std::int64_t s = 0, s2 = 0;
     for (int r = 0; r < l; ++r) {
       rf.row_start.push_back(static_cast<std::uint32_t>(rf.pixels.size()));
@@ -175,6 +334,23 @@ TeachFeatures::TeachFeatures(const cv::Mat& J, int l, int beta) : l_(l), beta_(b
       pre[c + 1] = static_cast<std::uint16_t>(pre[c] + (p[c] != 0));
     }
   }
+  double jmax = 0;
+  cv::minMaxLoc(J, nullptr, &jmax);
+  small_ = jmax <= 127;
+  if (small_) {
+    // Width: every read of the kernels (column v + dx + 4q + 3 < pcol + 2*16*n_chunks + 4) stays inside.
+    quad_stride_ = static_cast<size_t>(pcol) + static_cast<size_t>(ks.n_chunks) * 2 * 16 + 8;
+    // Rows: the last pass of up to kMaxRowsPerPass offset rows may read kMaxRowsPerPass - 1 rows past the end.
+    quad_.assign(static_cast<size_t>(prow + kMaxRowsPerPass) * quad_stride_, 0u);
+    for (int r = 0; r < prow; ++r) {
+      const std::uint8_t* p = pad.ptr<std::uint8_t>(r);
+      std::uint32_t* o = quad_.data() + static_cast<size_t>(r) * quad_stride_;
+      for (int c = 0; c < pcol; ++c)
+        o[c] = static_cast<std::uint32_t>(p[c]) | (c + 1 < pcol ? static_cast<std::uint32_t>(p[c + 1]) << 8 : 0u) |
+               (c + 2 < pcol ? static_cast<std::uint32_t>(p[c + 2]) << 16 : 0u) |
+               (c + 3 < pcol ? static_cast<std::uint32_t>(p[c + 3]) << 24 : 0u);
+    }
+  }
   const IntegralImage s1(pad), s2(pad, true);
   const int wr = prow - l + 1, wc = pcol - l + 1;
   window_stride_ = static_cast<size_t>(wc);
@@ -193,22 +369,31 @@ TeachFeatures::TeachFeatures(const cv::Mat& J, int l, int beta) : l_(l), beta_(b
 
 size_t TeachFeatures::bytes() const {
   return padded_.size() * sizeof(float) + row_prefix_.size() * sizeof(std::uint16_t) +
-         (window_sum_.size() + window_inv_.size()) * sizeof(float);
+         (window_sum_.size() + window_inv_.size()) * sizeof(float) + quad_.size() * sizeof(std::uint32_t);
+}
+
+NccKernel resolve_kernel(NccKernel requested) {
+  static const NccKernel best = detect_kernel();
+  if (requested == NccKernel::automatic) return best;
+  if (requested == NccKernel::vnni512 && best != NccKernel::vnni512) return resolve_kernel(NccKernel::avx2);
+  if (requested == NccKernel::avx2 && best == NccKernel::float_simd) return NccKernel::float_simd;
+  return requested;
 }
 
 void neighbourhood_ncc(const TeachFeatures& teach, const RepeatFeatures& repeat, size_t k, BorderMode border,
-                       float* out) {
+                       float* out, NccKernel kernel) {
   check_compatible(teach, repeat);
   const Kernel ks = kernel_shape(teach.beta_);
   std::fill(out, out + static_cast<size_t>(ks.nd) * ks.nd, std::numeric_limits<float>::quiet_NaN());
   const auto& tp = repeat.templates.at(k);  // a flat template has inv_norm 0, so every NCC below is 0
   std::vector<float> acc;
-  compute_cross(teach, repeat, k, ks, acc);
+  compute_cross(teach, repeat, k, ks, kernel, acc);
   for_each_ncc(teach, tp, acc.data(), ks, border,
                [&](int dyi, int dxi, float c) { out[dyi * ks.nd + dxi] = c; });
 }
 
-float aroi_similarity(const TeachFeatures& teach, const RepeatFeatures& repeat, size_t k, BorderMode border) {
+float aroi_similarity(const TeachFeatures& teach, const RepeatFeatures& repeat, size_t k, BorderMode border,
+                      NccKernel kernel) {
   const auto& tp = repeat.templates.at(k);
   if (tp.inv_norm == 0.0) return 0.0f;  // flat template: NCC 0 everywhere
   const Kernel ks = kernel_shape(teach.beta_);
@@ -220,17 +405,38 @@ float aroi_similarity(const TeachFeatures& teach, const RepeatFeatures& repeat, 
     any = pr[tp.roi.col + span] != pr[tp.roi.col];
   }
   if (!any) return 0.0f;
+  kernel = resolve_kernel(kernel);
+  if (kernel == NccKernel::vnni512) {
+    thread_local std::vector<std::int32_t> iacc;
+    if (compute_cross_int(teach, repeat, k, ks, kernel, iacc)) {
+      // Fused vector epilogue (the scalar one below cost as much as the cross terms themselves).
+      const int u = tp.roi.row, v = tp.roi.col, beta = teach.beta_, l = teach.l_;
+      int dy0 = 0, dy1 = ks.nd, dx0 = 0, dx1 = ks.nd;
+      if (border == BorderMode::clip) {
+        dy0 = std::max(0, beta - u);
+        dy1 = std::min(ks.nd, teach.rows_ - l - u + beta + 1);
+        dx0 = std::max(0, beta - v);
+        dx1 = std::min(ks.nd, teach.cols_ - l - v + beta + 1);
+      }
+      const size_t w = static_cast<size_t>(u) * teach.window_stride_ + v;
+      const float best = best_ncc_avx512(iacc.data(), static_cast<size_t>(ks.n_chunks) * kLanes,
+                                         teach.window_sum_.data() + w, teach.window_inv_.data() + w,
+                                         teach.window_stride_, dy0, dy1, dx0, dx1, static_cast<float>(tp.mean),
+                                         static_cast<float>(tp.inv_norm));
+      return std::isfinite(best) ? best : 0.0f;
+    }
+  }
   thread_local std::vector<float> acc;
-  compute_cross(teach, repeat, k, ks, acc);
+  compute_cross(teach, repeat, k, ks, kernel, acc);
   float best = -std::numeric_limits<float>::infinity();
   for_each_ncc(teach, tp, acc.data(), ks, border, [&](int, int, float c) { best = std::max(best, c); });
   return std::isfinite(best) ? best : 0.0f;
 }
 
-double similarity(const TeachFeatures& teach, const RepeatFeatures& repeat, BorderMode border) {
+double similarity(const TeachFeatures& teach, const RepeatFeatures& repeat, BorderMode border, NccKernel kernel) {
   check_compatible(teach, repeat);
   double s = 0.0;
-  for (size_t k = 0; k < repeat.templates.size(); ++k) s += aroi_similarity(teach, repeat, k, border);
+  for (size_t k = 0; k < repeat.templates.size(); ++k) s += aroi_similarity(teach, repeat, k, border, kernel);
   return s;
 }
 
@@ -240,26 +446,26 @@ TeachFeatureCache::TeachFeatureCache(std::shared_ptr<const TeachMemory> memory, 
 }
 
 std::shared_ptr<const TeachFeatures> TeachFeatureCache::get(size_t i) {
+  std::shared_ptr<Slot> slot;
   {
     std::lock_guard<std::mutex> lock(mutex_);
     auto it = map_.find(i);
     if (it != map_.end()) {
       lru_.splice(lru_.begin(), lru_, it->second.second);
-      return it->second.first;
+      slot = it->second.first;
+    } else {
+      ++misses_;
+      slot = std::make_shared<Slot>();
+      lru_.push_front(i);
+      map_.emplace(i, std::make_pair(slot, lru_.begin()));
+      while (map_.size() > capacity_) {  // an evicted slot still being built stays alive through its users
+        map_.erase(lru_.back());
+        lru_.pop_back();
+      }
     }
-    ++misses_;
   }
-  auto f = std::make_shared<const TeachFeatures>(memory_->image(i), l_, beta_);  // outside the lock
-  std::lock_guard<std::mutex> lock(mutex_);
-  auto it = map_.find(i);
-  if (it != map_.end()) return it->second.first;  // another thread was faster
-  lru_.push_front(i);
-  map_.emplace(i, std::make_pair(f, lru_.begin()));
-  while (map_.size() > capacity_) {
-    map_.erase(lru_.back());
-    lru_.pop_back();
-  }
-  return f;
+  std::call_once(slot->once, [&] { slot->features = std::make_shared<const TeachFeatures>(memory_->image(i), l_, beta_); });
+  return slot->features;
 }
 
 size_t TeachFeatureCache::misses() const {

@@ -129,6 +129,33 @@ TEST_F(DichStages, MissingTeachRecordNamesIt) {
             std::string::npos) << r.error;
 }
 
+// The real corridor data through the engine (graphs/corridor/localize.yaml): the fraction of query difference
+// images whose paired teach image shows the same place (ground-truth ranges). Best single-image method: 0.901.
+TEST(CorridorGraph, BeatsTheBestSingleImageMethod) {
+  const fs::path data = fs::path(DICHFLOW_SHARED_DATA_DIR) / "corridor";
+  if (!fs::exists(data / "ground_truth.csv")) GTEST_SKIP() << "corridor data not found at " << data << " (../shared/data is absent)";
+  const fs::path out = fs::temp_directory_path() / ("dich_corridor_" + std::to_string(::getpid()));
+  auto fraction = [&](const std::string& initial) {
+    dichflow::Engine e;
+    auto r = e.load_file(std::string(DICHFLOW_SOURCE_DIR) + "/graphs/corridor/localize.yaml",
+                         {{"data", data.string()}, {"output", (out / initial).string()}, {"initial", initial}})
+                 .run();
+    EXPECT_TRUE(r.ok()) << r.error;
+    std::ifstream in(out / initial / "summary.yaml");
+    std::string line;
+    while (std::getline(in, line))
+      if (line.rfind("pairing_fraction: ", 0) == 0) return std::stod(line.substr(18));
+    ADD_FAILURE() << "no pairing_fraction in " << (out / initial / "summary.yaml");
+    return 0.0;
+  };
+  const double start = fraction("start_of_route");
+  const double global = fraction("global_search");
+  std::cout << "corridor through the engine: start of route " << start << ", global search " << global << "\n";
+  EXPECT_GT(start, 0.901);   // measured 1.0 (110 of 110 difference images)
+  EXPECT_GE(global, 0.85);   // measured 0.882: the search needs about 14 images before it is confident
+  fs::remove_all(out);
+}
+
 TEST(DichInspect, EveryParameterHasADoc) {
   dichflow::Engine e;
   e.load_search_path();

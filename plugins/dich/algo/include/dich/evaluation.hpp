@@ -4,8 +4,11 @@
 // Unit mapping: a repeat camera frame q is estimated by the repeat J whose frame span (first, last] contains
 // it (the first frame of a stream has no J: it counts as not estimated). Its paired teach J_i is turned back
 // into a teach camera frame by aligning the spans: first_i + round((q - first) * (last_i - first_i) /
-// (last - first)); with tau = 1 that is simply J_i's last frame. A frame is correct when that teach frame lies
-// in its ground-truth range; the fraction is over ALL ground-truth frames (not-estimated ones count as wrong).
+// (last - first)); with tau = 1 that is simply J_i's last frame (FramePairing::ref_frame, for display). A frame
+// is correct when the paired teach J's frame span [first_i, last_i] (tau+1 frames) intersects its ground-truth
+// range; the fraction is over ALL ground-truth frames (not-estimated ones count as wrong). With tau = 1: repeat
+// J_k = frames (k, k+1) estimates query frame k+1 (known when frame k+1 arrives, so the estimate is causal), and
+// is correct when teach J_i = frames (i, i+1) has i or i+1 in the range.
 #pragma once
 
 #include <cstdint>

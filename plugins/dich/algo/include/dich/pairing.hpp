@@ -117,6 +117,7 @@ class PairingTracker {
   };
 
   size_t ensure(std::int64_t lo, std::int64_t hi, size_t first_entry);  // compute missing S, returns count
+  void compute_cells(std::vector<std::pair<std::uint32_t, std::uint32_t>>& todo);  // (teach i, entry) cells
   float s_of(const Entry& e, std::int64_t i) const;
   Fit fit(std::int64_t lo, std::int64_t hi, size_t first_entry, const std::vector<std::int64_t>* band_lo,
           const std::vector<std::int64_t>* band_hi, std::uint64_t salt) const;

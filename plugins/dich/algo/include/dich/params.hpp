@@ -100,13 +100,24 @@ enum class BorderMode {
   clip,
 };
 
+/// Which implementation computes the aROI cross terms. All give the same S: the integer kernels are exact, and
+/// the float one is exact too while sums stay below 2^24 (J values <= 127 and l <= 63 guarantee that).
+enum class NccKernel {
+  automatic,  ///< the fastest one this CPU supports: int8 AVX-512 VNNI, else int8 AVX2, else float [default]
+  float_simd, ///< sparse template x float SIMD rows (portable; also used when a J value exceeds 127)
+  avx2,       ///< dense int8 quads with AVX2 maddubs/madd (falls back to float_simd without AVX2)
+  vnni512,    ///< dense int8 quads with AVX-512 VNNI vpdpbusd (falls back to avx2 without it)
+};
+
 struct SimilarityParams {
   /// Eq. 3.6 neighbourhood padding beta: offsets -beta ... +beta in both directions are searched.
   int beta = 12;
   /// Scoring of neighbourhoods that cross the teach image border.
   BorderMode border = BorderMode::zero_pad;
-  /// Teach feature cache capacity (teach images kept prepared, ~0.8 MB each); 0 = automatic (w_t + 32).
+  /// Teach feature cache capacity (teach images kept prepared, ~1.2 MB each); 0 = automatic (w_t + 32).
   int teach_cache_images = 0;
+  /// Cross-term implementation (tests pin one to compare them).
+  NccKernel kernel = NccKernel::automatic;
 
   void validate() const;
 };

@@ -42,11 +42,17 @@ struct RepeatFeatures {
     double sum = 0.0;             ///< sum of T
     double mean = 0.0;            ///< mean of T over l^2 pixels
     double inv_norm = 0.0;        ///< 1 / ||T - mean T||; 0 for a flat template (its score is 0)
+    std::uint32_t first_quad = 0; ///< index into quads of this template's l x quads_per_row words
+    bool small = true;            ///< every value <= 127 (the int8 kernels may be used)
   };
   int rows = 0, cols = 0;  ///< size of J'
   std::vector<Template> templates;
   std::vector<SparsePixel> pixels;        ///< all templates' non-zero pixels, row-major per template
   std::vector<std::uint32_t> row_start;   ///< per template: l+1 offsets into pixels, one per template row
+  /// Dense copy for the int8 kernels: per template row, quads_per_row words of 4 int8 values (columns 4q..4q+3,
+  /// zero past l), little-endian.
+  int quads_per_row = 0;
+  std::vector<std::uint32_t> quads;
 };
 
 /// Selects the aROIs of J' (Algorithm 1) and prepares their sparse templates.
@@ -54,7 +60,8 @@ RepeatFeatures make_repeat_features(const cv::Mat& J, const AroiParams& params);
 
 /// One teach J prepared for aROI matching with side l and padding beta: zero-padded float copy, per-row
 /// non-zero prefix counts (for skipping empty rows), and for every l x l window of the padded image its sum
-/// and inverse norm (Eq. B.10-B.17 via integral images). About 0.8 MB for 256x192, l = 25, beta = 12.
+/// and inverse norm (Eq. B.10-B.17 via integral images), plus the int8 quad copy. About 1.1 MB for 256x192,
+/// l = 25, beta = 12.
 class TeachFeatures {
  public:
   TeachFeatures(const cv::Mat& J, int l, int beta);
@@ -74,35 +81,51 @@ class TeachFeatures {
   std::vector<std::uint16_t> row_prefix_;  // (rows + 2 beta) x prefix_stride_
   std::vector<float> window_sum_;      // (rows + 2 beta - l + 1) x window_stride_
   std::vector<float> window_inv_;      // 1 / ||I - mean I|| per window, 0 when flat
+  // int8 kernels: quad_[R * quad_stride_ + x] holds padded bytes x ... x+3 of padded row R (little-endian), so
+  // one 32-bit lane feeds four template columns; built only when every value of J is <= 127.
+  bool small_ = false;
+  size_t quad_stride_ = 0;
+  std::vector<std::uint32_t> quad_;
 };
+
+/// The implementation NccKernel::automatic resolves to on this CPU (never automatic).
+NccKernel resolve_kernel(NccKernel requested);
 
 /// NCC of template k against the teach window at every offset (dy, dx) in [-beta, beta]^2, written to
 /// out[(dy + beta) * (2 beta + 1) + (dx + beta)]. Offsets excluded by BorderMode::clip get NaN.
 void neighbourhood_ncc(const TeachFeatures& teach, const RepeatFeatures& repeat, size_t k, BorderMode border,
-                       float* out);
+                       float* out, NccKernel kernel = NccKernel::automatic);
 
 /// Eq. 3.7: s(i, j, k) = max NCC over the neighbourhood (0 for a flat template or no valid offset).
-float aroi_similarity(const TeachFeatures& teach, const RepeatFeatures& repeat, size_t k, BorderMode border);
+float aroi_similarity(const TeachFeatures& teach, const RepeatFeatures& repeat, size_t k, BorderMode border,
+                      NccKernel kernel = NccKernel::automatic);
 
 /// Eq. 3.8: S(i, j) = sum over the aROIs of J'_j of s(i, j, k).
-double similarity(const TeachFeatures& teach, const RepeatFeatures& repeat, BorderMode border);
+double similarity(const TeachFeatures& teach, const RepeatFeatures& repeat, BorderMode border,
+                  NccKernel kernel = NccKernel::automatic);
 
 /// Thread-safe LRU of TeachFeatures over a TeachMemory, shared by everything that scores aROIs.
 class TeachFeatureCache {
  public:
   TeachFeatureCache(std::shared_ptr<const TeachMemory> memory, int l, int beta, size_t capacity);
-  /// The prepared teach image i (computed on first use; concurrent callers may each compute it once).
+  /// The prepared teach image i (computed once on first use; concurrent callers of the same i wait for it).
   std::shared_ptr<const TeachFeatures> get(size_t teach_index);
   size_t capacity() const { return capacity_; }
   size_t misses() const;
 
  private:
+  // One slot per teach image: the first caller builds it (outside the cache lock) and concurrent callers of
+  // the same image wait for that build instead of repeating it.
+  struct Slot {
+    std::once_flag once;
+    std::shared_ptr<const TeachFeatures> features;
+  };
   std::shared_ptr<const TeachMemory> memory_;
   int l_, beta_;
   size_t capacity_;
   mutable std::mutex mutex_;
   std::list<size_t> lru_;  // front = most recent
-  std::unordered_map<size_t, std::pair<std::shared_ptr<const TeachFeatures>, std::list<size_t>::iterator>> map_;
+  std::unordered_map<size_t, std::pair<std::shared_ptr<Slot>, std::list<size_t>::iterator>> map_;
   size_t misses_ = 0;
 };
 
