@@ -14,6 +14,12 @@ target_link_libraries(steering_msgs INTERFACE dichflow_core)
 
 # The engine adapter: transform steering.dich (see README.md).
 dichflow_add_plugin(steering SOURCES stages/steering_stage.cpp LIBS steering_core steering_msgs)
+# steering.shift_peak reads dich.shift's likelihood vector (dich.Shift): only with the dich plugin's messages.
+if(TARGET dich_messages)
+  target_sources(dichflow_plugin_steering PRIVATE stages/shift_peak_stage.cpp)
+  target_link_libraries(dichflow_plugin_steering PRIVATE dich_messages)
+  target_compile_definitions(dichflow_plugin_steering PRIVATE DICHFLOW_STEERING_SHIFT_PEAK)
+endif()
 
 if(DICHFLOW_BUILD_TESTS)
   dichflow_add_gtest(steering_core_tests

@@ -7,6 +7,7 @@
 #include <fstream>
 #include <iomanip>
 #include <sstream>
+#include <stdexcept>
 
 #include <dichflow/log.hpp>
 #include <dichflow/msgs/robot.hpp>
@@ -26,12 +27,14 @@ class RouteReport : public dichflow::Stage {
  public:
   static StageSpec spec() {
     StageSpec s("sim.route_report",
-                "Repeat-run path report: x-y plot of teach (dashed) and repeat (full) paths, lateral error along the route, summary.yaml");
+                "Repeat-run path report: x-y plot of teach (dashed) and repeat (full) paths, lateral error along the route, navigation.yaml");
     s.sink()
         .input<msgs::Pose2D>("pose", "true repeat pose (sim.camera.pose)")
         .input<GroundTruth>("ground_truth", "the pose against the teach path (sim.ground_truth)");
     s.required<std::string>("teach", "teach poses: CSV with x,y,theta (or a teach record: its odometry)").path();
-    s.required<std::string>("output", "output directory: path.png, lateral_error.png, summary.yaml, repeat_path.csv").path();
+    s.required<std::string>("output", "output directory: path.png, lateral_error.png, navigation.yaml (or `summary`), repeat_path.csv").path();
+    // Not summary.yaml: a repeat graph's dich.report writes that into the same output directory.
+    s.param<std::string>("summary", "navigation.yaml", "file name of the summary in `output`");
     s.param<double>("threshold", 0.10, "lateral error counted as 'on the route'").min(0).unit("m");
     s.param<std::string>("title", "", "figure title (default: the output directory's name)");
     return s;
@@ -41,6 +44,9 @@ class RouteReport : public dichflow::Stage {
     out_ = c.get<std::string>("output");
     threshold_ = c.get<double>("threshold");
     title_ = c.get<std::string>("title");
+    summary_ = c.get<std::string>("summary");
+    if (summary_.empty() || fs::path(summary_).has_parent_path())
+      throw std::invalid_argument("summary must be a plain file name (it is written into `output`), got '" + summary_ + "'");
     if (title_.empty()) title_ = fs::path(out_).filename().string();
   }
   void start() override { fs::create_directories(out_); }
@@ -86,7 +92,7 @@ class RouteReport : public dichflow::Stage {
                                      << "\nmean_lateral_error_after: " << (n_after ? sum_after / n_after : 0) << "\n";
     y << "max_lateral_error: " << max_all << "\nfinal_lateral_error: " << last.lateral << "\nfinal_heading_error_deg: " << last.heading * 180 / M_PI
       << "\nfinal_arc_length: " << last.arc << "\nremaining_to_end: " << std::max(0.0, teach_length - last.arc) << "\n";
-    std::ofstream(fs::path(out_) / "summary.yaml") << y.str();
+    std::ofstream(fs::path(out_) / summary_) << y.str();
     {
       std::ofstream csv(fs::path(out_) / "repeat_path.csv");
       csv << "stamp,x,y,theta,lateral_error,heading_error,arc_length,travelled\n" << std::setprecision(7);
@@ -124,7 +130,7 @@ class RouteReport : public dichflow::Stage {
     double x, y, theta, lateral, heading, arc, along, travelled, stamp;
   };
   TeachPoses teach_;
-  std::string out_, title_;
+  std::string out_, title_, summary_;
   double threshold_ = 0.1, travelled_ = 0;
   std::vector<Sample> samples_;
 };

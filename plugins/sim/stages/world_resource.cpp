@@ -27,6 +27,8 @@ dichflow::ResourceSpec SimWorld::spec() {
   r.param<double>("noise_scale_right", 0.0015, "odometry: constant calibration error of the right encoder").range(-0.5, 0.5);
   r.param<double>("noise_mult", 0.01, "odometry: per-step relative wheel travel error (slip), sigma").min(0);
   r.param<double>("noise_add", 0.0005, "odometry: per-wheel random walk while moving, sigma").min(0).unit("m/sqrt(s)");
+  r.param<double>("drive_scale_left", 0.0, "TRUE motion disturbance: the left wheel really travels this fraction more than commanded (odometry does not see it); 0 for teach runs").range(-0.5, 0.5);
+  r.param<double>("drive_scale_right", 0.0, "TRUE motion disturbance of the right wheel; right - left = 0.01 curves the robot left at 0.0075 rad/s at 0.3 m/s (wheel_distance 0.4 m)").range(-0.5, 0.5);
   // Camera.
   r.param<std::int64_t>("width", 640, "image width").range(8, 8192).unit("px");
   r.param<std::int64_t>("height", 480, "image height").range(8, 8192).unit("px");
@@ -71,6 +73,8 @@ void SimWorld::configure(const dichflow::Config& c) {
   d.noise.scale_right = c.get<double>("noise_scale_right");
   d.noise.mult_sigma = c.get<double>("noise_mult");
   d.noise.add_sigma = c.get<double>("noise_add");
+  d.disturbance.scale_left = c.get<double>("drive_scale_left");
+  d.disturbance.scale_right = c.get<double>("drive_scale_right");
   d.seed = seed;
 
   Pose2D start = world_->start.value_or(Pose2D{});

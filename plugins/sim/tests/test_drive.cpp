@@ -132,6 +132,40 @@ TEST(DiffDrive, NoiseMakesOdometryDriftButNotTruth) {
   EXPECT_NE(b.odometry(), e.odometry());
 }
 
+TEST(DiffDrive, DisturbanceCurvesTheTruthButNotTheOdometry) {
+  DiffDriveConfig cfg;
+  cfg.max_accel = kInf;
+  cfg.max_alpha = kInf;
+  cfg.disturbance.scale_right = 0.01;  // right wheel 1 % long: curves left
+  DiffDriveConfig plain_cfg = cfg;
+  plain_cfg.disturbance = {};
+  DiffDrive d(cfg), plain(plain_cfg);
+  const int n = 30 * 10;  // 10 s straight at 0.3 m/s
+  for (int i = 0; i < n; ++i) {
+    for (DiffDrive* r : {&d, &plain}) {
+      r->command({0.3, 0.0});
+      r->step(kDt);
+    }
+  }
+  // Exact arc: yaw rate v * (1 + 0.005) ... mean travel 0.3 * 1.005 m/s, dtheta = 0.3 * 0.01 / 0.4 rad/s.
+  const double w = 0.3 * 0.01 / 0.4, v = 0.3 * 1.005, t = n * kDt;
+  EXPECT_NEAR(d.true_pose().theta, w * t, 1e-9);
+  EXPECT_NEAR(d.true_pose().x, v / w * std::sin(w * t), 1e-9);
+  EXPECT_NEAR(d.true_pose().y, v / w * (1 - std::cos(w * t)), 1e-9);
+  EXPECT_NEAR(d.distance(), v * t, 1e-9);
+  // The encoders count the commanded rotation: odometry goes straight, exactly like the undisturbed robot.
+  EXPECT_EQ(d.odometry(), plain.odometry());
+  EXPECT_NEAR(d.odometry().y, 0.0, 1e-12);
+  // At rest nothing moves, disturbance or not.
+  d.command({0.0, 0.0});
+  d.step(kDt);
+  const Pose2D rest = d.true_pose();
+  for (int i = 0; i < 30; ++i) d.step(kDt);
+  EXPECT_EQ(d.true_pose(), rest);
+  cfg.disturbance.scale_left = -1.0;
+  EXPECT_THROW(DiffDrive{cfg}, std::invalid_argument);
+}
+
 TEST(DiffDrive, StandingStillDoesNotDrift) {
   DiffDriveConfig cfg;
   cfg.noise.add_sigma = 0.01;

@@ -15,6 +15,9 @@
 
 #include "dichflow/steering/steering.hpp"
 #include "steering/estimate_msg.hpp"
+#ifdef DICHFLOW_STEERING_SHIFT_PEAK
+#include "shift_peak_stage.hpp"
+#endif
 
 namespace {
 
@@ -250,4 +253,7 @@ class SteeringStage : public dichflow::Stage {
 
 DICHFLOW_PLUGIN(registry, "steering", "1.0.0", "DICH steering: localisation estimates to velocity commands") {
   registry.stage<SteeringStage>();
+#ifdef DICHFLOW_STEERING_SHIFT_PEAK
+  dichflow::steering::stages::register_shift_peak(registry);
+#endif
 }

@@ -261,3 +261,23 @@ TEST(SteeringInput, RejectsBadEstimatesAndParams) {
   p.lost_timeout_s = 0;
   EXPECT_THROW(Steering(p, 10), SteeringError);
 }
+
+TEST(LikelihoodPeak, ArgmaxRefinedAndSearchRange) {
+  // max_shift 10: index k is h = k - 10. A broad bump round h = -2 (what Eq. 3.17 would stick to from an old
+  // estimate near 0) and the true, higher peak at h = +6 with symmetric shoulders.
+  std::vector<float> s(21, 0.5f);
+  s[8] = 1.0f;          // h = -2
+  s[15] = 1.5f;         // h = +5
+  s[16] = 3.0f;         // h = +6
+  s[17] = 1.5f;         // h = +7
+  s[0] = 5.0f;          // h = -10: an edge artefact, outside |h| <= 8
+  EXPECT_DOUBLE_EQ(*likelihood_peak(s, 10, 8, 0), 6.0);
+  EXPECT_DOUBLE_EQ(*likelihood_peak(s, 10, 8, 1), 6.0);  // symmetric shoulders: refined mean stays at 6
+  EXPECT_DOUBLE_EQ(*likelihood_peak(s, 10, 0, 0), -10.0);  // whole vector: the artefact wins
+  s[17] = 3.0f;  // flat top over 6 and 7: argmax takes the smaller |h|, the refinement moves towards 7
+  EXPECT_DOUBLE_EQ(*likelihood_peak(s, 10, 8, 0), 6.0);
+  EXPECT_NEAR(*likelihood_peak(s, 10, 8, 1), (5 * 1.5 + 6 * 3.0 + 7 * 3.0) / 7.5, 1e-12);
+  EXPECT_FALSE(likelihood_peak(std::vector<float>(21, -1.0f), 10, 0, 3).has_value());
+  EXPECT_THROW(likelihood_peak(s, 9, 0, 3), SteeringError);
+  EXPECT_THROW(likelihood_peak(s, 10, -1, 3), SteeringError);
+}

@@ -45,6 +45,9 @@ DiffDrive::DiffDrive(const DiffDriveConfig& cfg, const Pose2D& start)
     throw std::invalid_argument("DiffDrive: noise sigmas must be >= 0");
   if (!(n.scale_left > -1.0 && n.scale_right > -1.0))
     throw std::invalid_argument("DiffDrive: wheel scale errors must be > -1");
+  const DriveDisturbance& q = cfg.disturbance;
+  if (!(q.scale_left > -1.0 && q.scale_right > -1.0) || !std::isfinite(q.scale_left) || !std::isfinite(q.scale_right))
+    throw std::invalid_argument("DiffDrive: disturbance wheel scales must be finite and > -1");
 }
 
 DiffDrive::~DiffDrive() = default;
@@ -77,14 +80,24 @@ void DiffDrive::step(double dt) {
   double v_mean = 0.0, w_mean = 0.0;
   vel_.v = advance(vel_.v, target_.v, cfg_.max_accel, v_mean);
   vel_.omega = advance(vel_.omega, target_.omega, cfg_.max_alpha, w_mean);
+  // Commanded wheel travel: what the encoders count (odometry), and, scaled by the disturbance, what the
+  // wheels really travel (truth). Without a disturbance the truth is exactly the commanded arc.
   const double ds = v_mean * dt;
   const double dth = w_mean * dt;
-  true_pose_ = integrate_arc(true_pose_, ds, dth);
-  distance_ += std::abs(ds);
-  time_ += dt;
-
   const double half_b = 0.5 * cfg_.wheel_distance;
   const double dl = ds - dth * half_b, dr = ds + dth * half_b;
+  const DriveDisturbance& q = cfg_.disturbance;
+  if (q.scale_left == 0.0 && q.scale_right == 0.0) {
+    true_pose_ = integrate_arc(true_pose_, ds, dth);
+    distance_ += std::abs(ds);
+  } else {
+    const double tl = dl * (1.0 + q.scale_left), tr = dr * (1.0 + q.scale_right);
+    const double true_ds = 0.5 * (tl + tr);
+    true_pose_ = integrate_arc(true_pose_, true_ds, (tr - tl) / cfg_.wheel_distance);
+    distance_ += std::abs(true_ds);
+  }
+  time_ += dt;
+
   const WheelNoise& n = cfg_.noise;
   double ml = dl * (1.0 + n.scale_left), mr = dr * (1.0 + n.scale_right);
   if (n.mult_sigma > 0.0) {

@@ -31,6 +31,34 @@ Twist twist_from_wheels(const WheelSpeeds& wheels, double wheel_distance) {
   return Twist{0.5 * (wheels.right + wheels.left), (wheels.right - wheels.left) / wheel_distance};
 }
 
+std::optional<double> likelihood_peak(const std::vector<float>& s, int max_shift, int search, int refine) {
+  if (max_shift < 0 || s.size() != static_cast<std::size_t>(2 * max_shift + 1))
+    throw SteeringError("likelihood_peak: a likelihood vector for max_shift " + std::to_string(max_shift) + " has " +
+                        std::to_string(2L * max_shift + 1) + " entries, got " + std::to_string(s.size()));
+  if (search < 0 || refine < 0) throw SteeringError("likelihood_peak: search and refine must be >= 0");
+  const int lim = search > 0 ? std::min(search, max_shift) : max_shift;
+  int best = 0;
+  float best_v = 0.0f;
+  bool any = false;
+  for (int h = -lim; h <= lim; ++h) {
+    const float v = s[static_cast<std::size_t>(h + max_shift)];
+    // Ties go to the smaller |h|: a flat top stays near the middle, not at the left end.
+    if (v > 0.0f && (!any || v > best_v || (v == best_v && std::abs(h) < std::abs(best)))) {
+      best = h;
+      best_v = v;
+      any = true;
+    }
+  }
+  if (!any) return std::nullopt;
+  double sw = 0.0, swh = 0.0;
+  for (int h = std::max(-lim, best - refine); h <= std::min(lim, best + refine); ++h) {
+    const double w = std::max(0.0f, s[static_cast<std::size_t>(h + max_shift)]);
+    sw += w;
+    swh += w * h;
+  }
+  return swh / sw;  // sw >= best_v > 0
+}
+
 int steering_direction(double shift_px, double dead_zone_px) {
   if (shift_px > dead_zone_px) return -1;
   if (shift_px < -dead_zone_px) return 1;

@@ -16,7 +16,7 @@ struct DriveCommand {
   friend constexpr bool operator==(const DriveCommand&, const DriveCommand&) = default;
 };
 
-/// Encoder errors per wheel. Each step the measured wheel travel is
+/// Encoder errors per wheel (odometry only; the true pose never depends on them). Each step the measured wheel travel is
 ///   d_meas = d_true * (1 + scale + mult_sigma * n1) + add_sigma * sqrt(dt) * n2      (n1, n2 ~ N(0, 1))
 /// where the additive term applies only while the robot moves (encoders do not tick at rest).
 struct WheelNoise {
@@ -26,6 +26,17 @@ struct WheelNoise {
   double add_sigma = 0.0;    // m / sqrt(s) random walk per wheel
 };
 
+/// Errors of the TRUE motion (not of the encoders): each wheel really travels (1 + scale) times what the
+/// controller commanded, like a wheel whose radius differs from the nominal one, a soft tyre or a floor that
+/// drags one side. The encoders count the commanded rotation, so odometry() does not see it (it sees only
+/// WheelNoise). Unequal scales make the robot curve although it is commanded straight: the yaw-rate error is
+/// v * (scale_right - scale_left) / wheel_distance, e.g. 0.3 m/s * 0.01 / 0.4 m = 0.0075 rad/s, which without
+/// a correction takes the robot about 5 m sideways over 20 m. Default 0 (a perfect drive, e.g. for teach runs).
+struct DriveDisturbance {
+  double scale_left = 0.0;   // the left wheel travels this fraction more than commanded (-0.01 = 1 % less)
+  double scale_right = 0.0;
+};
+
 struct DiffDriveConfig {
   double wheel_distance = 0.4;  // m between the wheels
   double max_v = 1.0;           // m/s (|v|)
@@ -33,6 +44,7 @@ struct DiffDriveConfig {
   double max_accel = 0.5;       // m/s^2; infinity = no limit
   double max_alpha = 2.0;       // rad/s^2; infinity = no limit
   WheelNoise noise;
+  DriveDisturbance disturbance;
   std::uint64_t seed = 1;
 };
 

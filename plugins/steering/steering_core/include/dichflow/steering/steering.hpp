@@ -40,6 +40,14 @@ WheelSpeeds wheel_speeds(const Twist& cmd, double wheel_distance);
 /// Eq. 3.18-3.19: v = (v_R + v_L)/2, omega = (v_R - v_L)/l. Throws if wheel_distance <= 0.
 Twist twist_from_wheels(const WheelSpeeds& wheels, double wheel_distance);
 
+/// The shift at the peak of a shift likelihood vector (Eq. 3.16's summed s-bar: likelihood[k] is for
+/// h = k - max_shift, size 2 * max_shift + 1): the argmax over |h| <= search (0 = the whole vector), refined by
+/// the weighted mean of max(s, 0) over argmax +- refine. Unlike Eq. 3.17's window around the PREVIOUS estimate,
+/// it cannot stay on a local maximum near an old value while the robot turns away (closed loop: the robot then
+/// keeps turning the wrong way). Returns nullopt when the vector has no positive value in the search range.
+/// Throws SteeringError for a size that does not match max_shift or negative search/refine.
+std::optional<double> likelihood_peak(const std::vector<float>& likelihood, int max_shift, int search, int refine);
+
 /// Eq. 3.21 with a dead zone: -1 if h > h_dead, +1 if h < -h_dead, 0 otherwise (h_dead >= 0).
 int steering_direction(double shift_px, double dead_zone_px);
 /// Eq. 3.20: omega = d * omega0.
