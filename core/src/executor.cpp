@@ -515,6 +515,12 @@ struct Graph::Running {
         StageRt& to = *stages[rc.to_stage];
         to.in_connected[rc.to_port] = true;
         if (rc.decl->back_edge) to.in_sampled[rc.to_port] = true;
+        // A sampled input fed by the same source as the stage's joined inputs is joined by frame (as an
+        // optional input): "the latest value" would otherwise depend on thread timing. From another source it
+        // takes the latest value received.
+        else if (to.in_sampled[rc.to_port] && g.stage_source[rc.from_stage] != SIZE_MAX &&
+                 g.stage_source[rc.from_stage] == g.stage_source[rc.to_stage])
+          to.in_sampled[rc.to_port] = false;
         if (rc.decl->policy == QueuePolicy::Latest) {
           to.latest = true;
           to.capacity = to.latest_conns.empty() ? rc.decl->capacity : std::min(to.capacity, rc.decl->capacity);

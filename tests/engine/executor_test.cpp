@@ -311,6 +311,24 @@ connections: [main.value -> s.value, side.value -> s.side, s.value -> out.in]
   EXPECT_EQ(v.back(), 29 + 1000) << "the side value arrived long before the last frame";
 }
 
+TEST(Executor, SampledInputFromTheSameSourceIsJoinedByFrame) {
+  GraphHarness h;
+  h.sink<Scalar>("t.collect");
+  // side = 2 * value of the SAME frame, computed by a slower stage: a deterministic join, not "the latest".
+  auto r = h.run_string(R"(
+stages:
+  c: {type: test.counter, params: {count: 60}}
+  dbl: {type: test.work, params: {factor: 2, sleep: 1}}
+  s: {type: test.sample}
+  out: {type: t.collect}
+connections: [c.value -> dbl.value, dbl.value -> s.side, c.value -> s.value, s.value -> out.in]
+)");
+  ASSERT_TRUE(r.ok()) << r.error;
+  auto v = values(h.collected<Scalar>("out"));
+  ASSERT_EQ(v.size(), 60u);
+  for (std::size_t i = 0; i < v.size(); ++i) EXPECT_EQ(v[i], 3.0 * i) << "frame " << i;
+}
+
 TEST(Executor, BackEdgeCarriesThePreviousFramesValue) {
   GraphHarness h;
   h.sink<Scalar>("t.collect");
