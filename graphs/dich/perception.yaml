@@ -24,6 +24,7 @@ variables:
   slope_max: 3
   global_exhaustive_below: 0
   global_min_confidence: 0.25
+  teach_cache: 0            # teach images kept prepared (~1 MB each); 0 = w_t + 32
   shift_w_r: "${w_r}"       # Eq. 3.16 pairs summed by the shift; Table 5.1: the same w_r as the pairing
 
 stages:
@@ -37,7 +38,8 @@ stages:
     type: dich.pairing
     params: {memory: "${memory}", beta: "${beta}", w_r: "${w_r}", w_t: "${w_t}", lambda: "${lambda}", initial: "${initial}",
              normalise_rows: "${normalise_rows}", slope_min: "${slope_min}", slope_max: "${slope_max}",
-             global_exhaustive_below: "${global_exhaustive_below}", global_min_confidence: "${global_min_confidence}"}
+             global_exhaustive_below: "${global_exhaustive_below}", global_min_confidence: "${global_min_confidence}",
+             teach_cache: "${teach_cache}"}
   shift:
     type: dich.shift
     params: {memory: "${memory}", w_c: "${w_c}", w_r: "${shift_w_r}"}

@@ -56,6 +56,7 @@ void declare_pairing(dichflow::ParamDeclarations& d) {
   d.param<std::int64_t>("beta", s.beta, "Eq. 3.6 neighbourhood padding: offsets -beta..beta are searched").range(0, 512).unit("px");
   d.param<std::string>("border", "zero_pad", "scoring of neighbourhoods crossing the teach border: outside reads 0 [zero_pad], or offsets clipped [clip]")
       .choices({"zero_pad", "clip"});
+  d.param<std::int64_t>("teach_cache", s.teach_cache_images, "teach images kept prepared for the similarity (~1 MB each; 0 = automatic, w_t + 32); at least w_t + 4 avoids recomputation").min(0);
   d.param<std::int64_t>("w_r", p.w_r, "Eq. 3.9 repeat images in the similarity map").range(2, 10000);
   d.param<std::int64_t>("w_t", p.w_t, "Eq. 3.10 teach images in the similarity map (window centred on the prediction)").range(2, 100000);
   d.param<double>("lambda", p.lambda, "Eq. 3.12-3.13 trend update rate").range(0, 1);
@@ -82,6 +83,7 @@ void declare_pairing(dichflow::ParamDeclarations& d) {
 void read_pairing(const dichflow::Config& c, dich::SimilarityParams& s, dich::PairingParams& p) {
   s.beta = c.get<int>("beta");
   s.border = c.get<std::string>("border") == "clip" ? dich::BorderMode::clip : dich::BorderMode::zero_pad;
+  s.teach_cache_images = c.get<int>("teach_cache");
   p.w_r = c.get<int>("w_r");
   p.w_t = c.get<int>("w_t");
   p.lambda = c.get<double>("lambda");
