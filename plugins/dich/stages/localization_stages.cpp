@@ -1,6 +1,8 @@
 // Thin adapters from the engine to dich_algo: difference images, aROIs, pairing, shift.
 #include "localization_stages.hpp"
 
+#include <tuple>
+
 #include <dichflow/msgs/image.hpp>
 #include <dichflow/msgs/route.hpp>
 
@@ -125,6 +127,7 @@ void ShiftStage::process(ProcessContext& ctx) {
   est.confidence = p.result.confidence;
   est.stamp = p.repeat->j.last_stamp;
   est.lost = p.result.lost || !p.result.localized;
+  if (p.result.localized) std::tie(est.teach_v, est.teach_omega) = memory_->teach_command(static_cast<std::size_t>(p.result.teach_index));
   if (p.result.localized) {
     dich::msg::Shift s;
     s.result = estimator_->push(memory_->memory()->image(static_cast<size_t>(p.result.teach_index)), p.repeat->j.image);

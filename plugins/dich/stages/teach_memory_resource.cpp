@@ -36,6 +36,7 @@ class RecordSequence : public dich::FrameSequence {
     return std::isnan(t) ? static_cast<double>(i) / 30.0 : t;
   }
   std::string identity() const override { return identity_; }
+  const dichflow::record::Reader& reader() const { return reader_; }
 
  private:
   dichflow::record::Reader reader_;
@@ -61,7 +62,12 @@ void TeachMemoryResource::configure(const dichflow::Config& c) {
   std::error_code ec;
   if (!fs::exists(source_, ec)) throw std::runtime_error("teach record " + source_ + " does not exist");
   std::unique_ptr<dich::FrameSequence> seq;
-  if (dichflow::record::is_record(source_)) seq = std::make_unique<RecordSequence>(source_);
+  const RecordSequence* record = nullptr;
+  if (dichflow::record::is_record(source_)) {
+    auto r = std::make_unique<RecordSequence>(source_);
+    record = r.get();
+    seq = std::move(r);
+  }
   else if (fs::is_directory(source_, ec)) seq = std::make_unique<dich::ImageFolderSequence>(source_, c.get<double>("fps"));
   else throw std::runtime_error(source_ + " is neither a teach record (no record.yaml) nor a folder of images");
   if (seq->size() < static_cast<size_t>(params_.tau) + 1)
@@ -83,6 +89,24 @@ void TeachMemoryResource::configure(const dichflow::Config& c) {
   const auto t0 = std::chrono::steady_clock::now();
   memory_ = dich::TeachMemory::open(*seq, params_, opt);
   const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  if (record) {
+    // The teach run's commands per teach image, for steering that replays them (thesis author's robot).
+    const auto& rd = record->reader();
+    std::size_t row = 0;
+    for (std::size_t k = 0; k < memory_->size(); ++k) {
+      const auto info = memory_->info(k);
+      double sv = 0, sw = 0;
+      int n = 0;
+      while (row < rd.size() && static_cast<std::uint64_t>(std::max<std::int64_t>(rd.row(row).frame_number, 0)) < info.first_frame) ++row;
+      for (std::size_t r = row; r < rd.size() && static_cast<std::uint64_t>(std::max<std::int64_t>(rd.row(r).frame_number, 0)) <= info.last_frame; ++r) {
+        if (std::isnan(rd.row(r).v) || std::isnan(rd.row(r).omega)) continue;
+        sv += rd.row(r).v;
+        sw += rd.row(r).omega;
+        ++n;
+      }
+      commands_.emplace_back(n ? sv / n : NAN, n ? sw / n : NAN);
+    }
+  }
   dichflow::log_info("teach memory: " + std::to_string(memory_->size()) + " difference images from " + source_ + " (" +
                      (memory_->from_cache() ? "cache" : "computed") + ", " + std::to_string(static_cast<int>(ms)) + " ms, " +
                      std::to_string(memory_->bytes_per_image() / 1024) + " KiB each)");

@@ -2,7 +2,10 @@
 // next to the record), shared by the pairing and shift stages.
 #pragma once
 
+#include <cmath>
 #include <memory>
+#include <utility>
+#include <vector>
 
 #include <dichflow/stage.hpp>
 
@@ -17,11 +20,16 @@ class TeachMemoryResource : public dichflow::Resource {
   const std::shared_ptr<const dich::TeachMemory>& memory() const { return memory_; }
   const dich::DifferenceParams& params() const { return params_; }
   const std::string& source() const { return source_; }
+  // Mean commanded (v, omega) over the camera frames of teach image k; NaN when the record has none.
+  std::pair<double, double> teach_command(std::size_t k) const {
+    return k < commands_.size() ? commands_[k] : std::pair<double, double>{NAN, NAN};
+  }
 
  private:
   std::shared_ptr<const dich::TeachMemory> memory_;
   dich::DifferenceParams params_;
   std::string source_;
+  std::vector<std::pair<double, double>> commands_;
 };
 
 }  // namespace dich::stages

@@ -129,8 +129,8 @@ class SteeringStage : public dichflow::Stage {
                   "teach_replay: correct only where the recorded omega is ~0 (as the thesis author's 2016 code did)");
     s.param<double>("max_omega", 0.0, "clamp |omega| of the output (0 = no clamp)").range(0.0, 20.0).unit("rad/s");
     s.param<std::string>("teach_commands", "",
-                         "teach_replay: CSV with a header and columns teach_index,v,omega (one row per teach image; "
-                         "other columns ignored, '#' comments allowed), as written by the record plugin")
+                         "teach_replay: CSV with a header and columns teach_index,v,omega, one row per teach image (other columns ignored, "
+                         "'#' comments allowed); empty = the command each estimate carries (dich.shift takes it from the teach record)")
         .path();
     s.param<bool>("stop_graph_at_end", true, "ask the graph to stop at the end of the route, after emitting the stop command");
     return s;
@@ -154,10 +154,12 @@ class SteeringStage : public dichflow::Stage {
     stop_graph_at_end_ = c.get<bool>("stop_graph_at_end");
     const std::string file = c.get<std::string>("teach_commands");
     if (p_.mode == st::Mode::TeachReplay) {
-      if (file.empty())
-        throw std::invalid_argument("mode teach_replay needs teach_commands: a CSV with columns teach_index,v,omega");
-      teach_commands_ = load_teach_commands(file);
-      teach_commands_file_ = file;
+      // Without a file, each estimate must carry the teach run's command (dich.shift takes it from the teach
+      // record through the teach memory).
+      if (!file.empty()) {
+        teach_commands_ = load_teach_commands(file);
+        teach_commands_file_ = file;
+      }
     } else if (!file.empty()) {
       dichflow::log_warn("steering.dich '" + name_ + "': teach_commands is ignored in thesis mode");
     }
@@ -180,7 +182,9 @@ class SteeringStage : public dichflow::Stage {
         throw std::runtime_error("teach_count changed from " + std::to_string(count_) + " to " +
                                  std::to_string(e->teach_count) + " during the run");
       const bool lost = e->lost || e->confidence < min_confidence_;
-      d = steering_->update(st::Estimate{now, static_cast<long>(e->teach_index), e->shift_px, lost});
+      st::Estimate est{now, static_cast<long>(e->teach_index), e->shift_px, lost};
+      if (e->has_teach_command()) est.teach_command = st::Twist{e->teach_v, e->teach_omega};
+      d = steering_->update(est);
     } else if (steering_) {
       d = steering_->tick(now);
     } else {
@@ -209,7 +213,7 @@ class SteeringStage : public dichflow::Stage {
       throw std::runtime_error("estimate teach_count must be > 0, got " + std::to_string(e.teach_count));
     count_ = e.teach_count;
     std::vector<st::Twist> cmds;
-    if (p_.mode == st::Mode::TeachReplay) {
+    if (p_.mode == st::Mode::TeachReplay && !teach_commands_file_.empty()) {
       for (std::int64_t i = 0; i < count_; ++i) {
         auto it = teach_commands_.find(i);
         if (it == teach_commands_.end())

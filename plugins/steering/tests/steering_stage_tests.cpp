@@ -179,10 +179,28 @@ TEST_F(SteeringStage, TeachReplayFollowsTheRecordedCommandsWithACorrection) {
   EXPECT_DOUBLE_EQ(c[3].omega, 0.0 - 0.1);
 }
 
+TEST_F(SteeringStage, TeachReplayUsesTheCommandTheEstimateCarries) {
+  auto e0 = est(0, 0.0, 8), e1 = est(1, 5.0, 8);
+  e0.teach_v = 0.25;
+  e0.teach_omega = 0.05;
+  e1.teach_v = 0.2;
+  e1.teach_omega = -0.02;
+  auto r = run({e0, e1}, "mode: teach_replay");
+  ASSERT_TRUE(r.ok()) << r.error;
+  const auto c = commands();
+  ASSERT_EQ(c.size(), 2u);
+  EXPECT_DOUBLE_EQ(c[0].v, 0.25);
+  EXPECT_DOUBLE_EQ(c[0].omega, 0.05);
+  EXPECT_DOUBLE_EQ(c[1].v, 0.2);
+  EXPECT_DOUBLE_EQ(c[1].omega, -0.02 - 0.1) << "recorded omega plus the sign correction for h > 0";
+}
+
 TEST_F(SteeringStage, TeachReplayNeedsACompleteCommandFile) {
   auto r1 = run({est(0, 0.0, 8)}, "mode: teach_replay");
   EXPECT_EQ(r1.status, RunResult::Status::Failed);
-  EXPECT_NE(r1.error.find("mode teach_replay needs teach_commands"), std::string::npos) << r1.error;
+  EXPECT_NE(r1.error.find("teach-replay mode needs the teach run's command at teach image 0: the estimate carries none and no "
+                          "teach_commands were given"),
+            std::string::npos) << r1.error;
 
   const auto csv = dir_ / "short.csv";
   std::ofstream(csv) << "teach_index,v,omega\n0,0.3,0\n1,0.3,0\n";

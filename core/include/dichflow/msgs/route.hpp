@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <limits>
 #include <string_view>
 
 #include "dichflow/message.hpp"
@@ -16,6 +17,11 @@ struct LocalizationEstimate {
   double confidence = 0.0;        // 0..1
   bool lost = false;              // no consensus / not localized: steering should stop
   double stamp = 0.0;             // seconds, of the newest camera frame used
+  // The command the teach run recorded at the paired teach image (mean over its frames); NaN when the record
+  // has none. Steering that replays the teach commands uses it.
+  double teach_v = std::numeric_limits<double>::quiet_NaN();
+  double teach_omega = std::numeric_limits<double>::quiet_NaN();
+  bool has_teach_command() const { return teach_v == teach_v && teach_omega == teach_omega; }
 };
 
 }  // namespace dichflow::msgs
@@ -30,5 +36,7 @@ struct dichflow::MessageTraits<dichflow::msgs::LocalizationEstimate> {
     f("confidence", m.confidence);
     f("lost", m.lost);
     f("stamp", m.stamp);
+    f("teach_v", m.teach_v);
+    f("teach_omega", m.teach_omega);
   }
 };

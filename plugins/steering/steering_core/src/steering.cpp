@@ -98,7 +98,7 @@ Steering::Steering(SteeringParams params, std::size_t teach_count, std::vector<T
           "lost_timeout_s must be > 0");
   require(std::isfinite(params_.startup_s) && params_.startup_s >= 0.0, "startup_s must be >= 0");
   require(params_.straight_eps >= 0.0, "straight_eps must be >= 0");
-  if (params_.mode == Mode::TeachReplay) {
+  if (params_.mode == Mode::TeachReplay && !teach_commands_.empty()) {
     require(teach_commands_.size() == teach_count_,
             "teach_commands must hold one (v, omega) per teach image in teach-replay mode: got " +
                 std::to_string(teach_commands_.size()) + " commands for " + std::to_string(teach_count_) +
@@ -155,7 +155,10 @@ Decision Steering::decide(const Estimate& e, std::size_t index) const {
     return Decision{clamp(Twist{params_.v, d * params_.omega0}), d == 0 ? Reason::DeadZone : Reason::Steer};
   }
 
-  const Twist teach = teach_commands_[index];
+  if (!e.teach_command && teach_commands_.empty())
+    throw SteeringError("teach-replay mode needs the teach run's command at teach image " + std::to_string(index) +
+                        ": the estimate carries none and no teach_commands were given");
+  const Twist teach = e.teach_command ? *e.teach_command : teach_commands_[index];
   const bool may_correct =
       !params_.correct_only_when_straight || std::abs(teach.omega) <= params_.straight_eps;
   if (d == 0) return Decision{clamp(teach), Reason::DeadZone};

@@ -92,6 +92,9 @@ struct Estimate {
   long teach_index = 0;        ///< paired teach image p(j) (0-based index into the teach record)
   double shift_px = 0.0;       ///< h_j, sign convention above
   bool lost = false;           ///< the localizer says it is lost (e.g. failed trend fit)
+  /// TeachReplay: the teach run's command at the paired image, when the localizer provides it (it then
+  /// takes precedence over the teach_commands given at construction).
+  std::optional<Twist> teach_command;
 };
 
 enum class Reason {
@@ -119,7 +122,8 @@ struct Decision {
 class Steering {
  public:
   /// teach_count: number of images in the teach record (> 0). teach_commands: the recorded (v, omega) per
-  /// teach image; required (size == teach_count) in TeachReplay mode, ignored in Thesis mode.
+  /// teach image (size == teach_count) in TeachReplay mode, or empty when every estimate carries its
+  /// teach_command; ignored in Thesis mode.
   Steering(SteeringParams params, std::size_t teach_count, std::vector<Twist> teach_commands = {});
 
   /// Decide the command for a new estimate. Throws SteeringError for a negative index or non-finite
