@@ -1,6 +1,6 @@
 # Test helpers used inside this source tree.
 #
-#   dichflow_add_gtest(NAME SOURCES a.cpp b.cpp LIBS lib1 lib2 [LABELS l1 l2] [TIMEOUT seconds])
+#   dichflow_add_gtest(NAME SOURCES a.cpp b.cpp LIBS lib1 lib2 [LABELS l1 l2] [TIMEOUT seconds] [RUN_SERIAL])
 #
 # Builds one GoogleTest executable and registers each of its tests with CTest (discovered when the tests
 # run, not at build time, so building stays fast). Tests get DICHFLOW_SHARED_DATA_DIR (the ../shared/data
@@ -9,7 +9,7 @@ set(DICHFLOW_SHARED_DATA_DIR "${PROJECT_SOURCE_DIR}/../shared/data" CACHE PATH
     "Folder with the shared real-data sets (tests that need it skip when it is absent)")
 
 function(dichflow_add_gtest name)
-  cmake_parse_arguments(ARG "" "TIMEOUT" "SOURCES;LIBS;LABELS" ${ARGN})
+  cmake_parse_arguments(ARG "RUN_SERIAL" "TIMEOUT" "SOURCES;LIBS;LABELS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gtest_main Threads::Threads)
   target_compile_options(${name} PRIVATE ${DICHFLOW_WARNINGS})
@@ -20,6 +20,13 @@ function(dichflow_add_gtest name)
   if(NOT ARG_TIMEOUT)
     set(ARG_TIMEOUT 120)
   endif()
-  gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST
-    PROPERTIES TIMEOUT ${ARG_TIMEOUT} LABELS "${ARG_LABELS}")
+  # Properties go through discovery (tests are only known when they run), so RUN_SERIAL must be given here:
+  # set_tests_properties on ${name}_TESTS would see an empty list. Several labels are joined with an escaped
+  # separator so that they stay one property value.
+  string(REPLACE ";" "\\;" labels "${ARG_LABELS}")
+  set(props TIMEOUT ${ARG_TIMEOUT} LABELS "${labels}")
+  if(ARG_RUN_SERIAL)
+    list(APPEND props RUN_SERIAL TRUE)
+  endif()
+  gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST PROPERTIES ${props})
 endfunction()

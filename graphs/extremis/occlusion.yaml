@@ -20,6 +20,11 @@ variables:
   w_t: 50
   lambda: 0.98
   w_c: 16
+  max_arois: 30
+  aroi_cutoff: 0.02
+  normalise_rows: false
+  slope_min: 0
+  slope_max: 3
 settings:
   max_frames_in_flight: 8
 resources:
@@ -30,7 +35,8 @@ include:
   - file: ../dich/perception.yaml
     as: dich
     with: {tau: "${tau}", width: "${width}", height: "${height}", alpha: "${alpha}", beta: "${beta}", w_r: "${w_r}", w_t: "${w_t}",
-           lambda: "${lambda}", w_c: "${w_c}"}
+           lambda: "${lambda}", w_c: "${w_c}", max_arois: "${max_arois}", aroi_cutoff: "${aroi_cutoff}",
+           normalise_rows: "${normalise_rows}", slope_min: "${slope_min}", slope_max: "${slope_max}"}
 stages:
   repeat:
     type: record.reader          # image folders: import them first (graphs/tools/import_images.yaml)
