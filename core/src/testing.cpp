@@ -1,5 +1,9 @@
 #include "dichflow/testing.hpp"
 
+#include <unistd.h>
+
+#include <random>
+
 namespace dichflow::testing {
 
 namespace {
@@ -39,6 +43,17 @@ class CollectSink : public Stage {
 };
 
 }  // namespace
+
+TempDir::TempDir(const std::string& prefix) {
+  std::random_device rd;
+  path_ = std::filesystem::temp_directory_path() / (prefix + "_" + std::to_string(::getpid()) + "_" + std::to_string(rd()) + std::to_string(rd()));
+  std::filesystem::create_directories(path_);
+}
+
+TempDir::~TempDir() {
+  std::error_code ec;
+  std::filesystem::remove_all(path_, ec);
+}
 
 GraphHarness::GraphHarness(bool default_search_path) : engine_(default_search_path) {}
 

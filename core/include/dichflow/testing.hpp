@@ -14,6 +14,7 @@
 //   EXPECT_EQ(h.collected<msgs::Scalar>("out").size(), 2u);
 #pragma once
 
+#include <filesystem>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -28,6 +29,20 @@ namespace dichflow::testing {
 struct Collected {
   Header header;
   Message message;
+};
+
+// A fresh directory under the system temp dir, removed with everything in it when the object goes.
+class TempDir {
+ public:
+  explicit TempDir(const std::string& prefix = "dichflow_test");
+  ~TempDir();
+  TempDir(const TempDir&) = delete;
+  TempDir& operator=(const TempDir&) = delete;
+  const std::filesystem::path& path() const { return path_; }
+  std::string operator/(const std::string& name) const { return (path_ / name).string(); }
+
+ private:
+  std::filesystem::path path_;
 };
 
 class GraphHarness {

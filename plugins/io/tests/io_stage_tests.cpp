@@ -22,18 +22,10 @@ using dichflow::testing::GraphHarness;
 
 namespace {
 
-struct TempDir {
-  fs::path path;
-  TempDir() {
-    std::random_device rd;
-    path = fs::temp_directory_path() / ("io_stage_test_" + std::to_string(rd()) + std::to_string(rd()));
-    fs::create_directories(path);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path, ec);
-  }
-  std::string operator/(const std::string& f) const { return (path / f).string(); }
+// Each test works in a directory of its own.
+struct TempDir : dichflow::testing::TempDir {
+  TempDir() : dichflow::testing::TempDir("io_stage_test"), path(dichflow::testing::TempDir::path()) {}
+  const fs::path path;
 };
 
 double mean_abs_diff(const cv::Mat& a, const cv::Mat& b) { return cv::norm(a, b, cv::NORM_L1) / static_cast<double>(a.total() * a.channels()); }

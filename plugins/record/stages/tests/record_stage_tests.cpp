@@ -35,18 +35,10 @@ using dichflow::testing::GraphHarness;
 
 namespace {
 
-struct TempDir {
-  fs::path path;
-  TempDir() {
-    std::random_device rd;
-    path = fs::temp_directory_path() / ("record_stage_test_" + std::to_string(rd()) + std::to_string(rd()));
-    fs::create_directories(path);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path, ec);
-  }
-  std::string operator/(const std::string& f) const { return (path / f).string(); }
+// Each test works in a directory of its own.
+struct TempDir : dichflow::testing::TempDir {
+  TempDir() : dichflow::testing::TempDir("record_stage_test"), path(dichflow::testing::TempDir::path()) {}
+  const fs::path path;
 };
 
 cv::Mat noise_image(std::uint64_t frame, int w = 40, int h = 30) {
