@@ -49,8 +49,16 @@ case "$what" in
   build) ;;
   demo) exec "$here/scripts/main-job.sh" "$build_dir" ;;
   test)
-    # Tests that measure timing run alone (RUN_SERIAL); the rest use both cores.
-    ctest --test-dir "$build_dir" --output-on-failure -j "$jobs" --timeout 600
+    # The ground-truth tool's window test needs an X server: start a virtual one when there is none.
+    if [ -z "${DISPLAY:-}" ] && command -v Xvfb > /dev/null; then
+      Xvfb :97 -screen 0 1280x1024x24 -nolisten tcp > /dev/null 2>&1 &
+      xvfb_pid=$!
+      trap 'kill $xvfb_pid 2> /dev/null || true' EXIT
+      export DISPLAY=:97
+      sleep 1
+    fi
+    # Tests that share work directories or measure timing run alone (RUN_SERIAL); the rest use both cores.
+    ctest --test-dir "$build_dir" --output-on-failure -j "$jobs" --timeout 900
     ;;
   *) echo "usage: $0 [demo|test|build]" >&2; exit 2 ;;
 esac
