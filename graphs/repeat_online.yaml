@@ -52,6 +52,11 @@ stages:
   display:
     type: io.display
     params: {enabled: "${display}", window: repeat}
+  difference_view:
+    type: dich.difference_view
+  difference_display:
+    type: io.display
+    params: {enabled: "${display}", window: difference images}
 connections:
   - {from: camera.image, to: dich.image, queue: latest, capacity: 1}
   - dich.estimate -> steering.estimate
@@ -62,3 +67,5 @@ connections:
   - dich.pairing -> report.pairing
   - dich.shift -> report.shift
   - {from: camera.image, to: display.image, queue: latest, capacity: 1}
+  - {from: dich.difference, to: difference_view.difference, queue: latest, capacity: 1}
+  - {from: difference_view.image, to: difference_display.image, queue: latest, capacity: 1}

@@ -1,7 +1,10 @@
 // Thin adapters from the engine to dich_algo: difference images, aROIs, pairing, shift.
 #include "localization_stages.hpp"
 
+#include <algorithm>
 #include <tuple>
+
+#include <opencv2/imgproc.hpp>
 
 #include <dichflow/msgs/image.hpp>
 #include <dichflow/msgs/route.hpp>
@@ -137,6 +140,34 @@ void ShiftStage::process(ProcessContext& ctx) {
     ctx.out("shift", std::move(s));
   }
   ctx.out("estimate", est);
+}
+
+// ---------------------------------------------------------------------------------------------------------
+dichflow::StageSpec DifferenceViewStage::spec() {
+  StageSpec s("dich.difference_view", "Difference images as viewable images (thesis Fig 3.2 shading: darker = more change), for io.display or writers");
+  s.transform()
+      .concurrent()
+      .input<dich::msg::Difference>("difference", "difference images")
+      .output<dichflow::msgs::Image>("image", "8-bit grey image of J, frame = the J's last camera frame");
+  s.param<double>("gain", 0.0, "grey levels per change count; 0 = scale the largest possible count (tau * area levels) to black").min(0);
+  s.param<std::int64_t>("scale", 2, "enlargement factor for viewing").range(1, 8);
+  return s;
+}
+
+void DifferenceViewStage::configure(const Config& c) {
+  gain_ = c.get<double>("gain");
+  scale_ = c.get<int>("scale");
+}
+
+void DifferenceViewStage::process(ProcessContext& ctx) {
+  const auto& d = ctx.in<dich::msg::Difference>("difference");
+  double max_value = 0;
+  cv::minMaxLoc(d.j.image, nullptr, &max_value);
+  const double gain = gain_ > 0 ? gain_ : 255.0 / std::max(1.0, max_value);
+  cv::Mat grey;
+  d.j.image.convertTo(grey, CV_8U, -gain, 255.0);  // 0 changes -> white, many -> black
+  if (scale_ > 1) cv::resize(grey, grey, cv::Size(), scale_, scale_, cv::INTER_NEAREST);
+  ctx.out("image", dichflow::msgs::Image{grey, d.j.last_frame, d.j.last_stamp});
 }
 
 }  // namespace dich::stages

@@ -59,4 +59,15 @@ class ShiftStage : public dichflow::Stage {
   std::unique_ptr<dich::ShiftEstimator> estimator_;
 };
 
+class DifferenceViewStage : public dichflow::Stage {
+ public:
+  static dichflow::StageSpec spec();
+  void configure(const dichflow::Config& c) override;
+  void process(dichflow::ProcessContext& ctx) override;
+
+ private:
+  double gain_ = 0;
+  int scale_ = 2;
+};
+
 }  // namespace dich::stages

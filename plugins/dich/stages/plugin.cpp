@@ -12,4 +12,5 @@ DICHFLOW_PLUGIN(registry, "dich", "1.0.0",
   registry.stage<dich::stages::PairingStage>();
   registry.stage<dich::stages::ShiftStage>();
   registry.stage<dich::stages::ReportSink>();
+  registry.stage<dich::stages::DifferenceViewStage>();
 }

@@ -106,6 +106,27 @@ TEST_F(DichStages, GlobalSearchFindsAStartInTheMiddle) {
   EXPECT_NEAR(static_cast<double>(last.teach_index), 20.0 + 23.0, 2.0);
 }
 
+TEST_F(DichStages, DifferenceViewShadesChangesDarker) {
+  dichflow::testing::GraphHarness h;
+  h.source<Image>("t.frames", repeat(31, 0, 6, 0));
+  h.sink<Image>("t.images");
+  auto r = h.run_string("stages:\n  frames: {type: t.frames}\n  diff: {type: dich.difference_image, params: {tau: 5, width: 160, height: 120}}\n"
+                        "  view: {type: dich.difference_view, params: {scale: 2}}\n  out: {type: t.images}\n"
+                        "connections: [frames.out -> diff.image, diff.difference -> view.difference, view.image -> out.in]\n");
+  ASSERT_TRUE(r.ok()) << r.error;
+  auto imgs = h.collected<Image>("out");
+  ASSERT_EQ(imgs.size(), 6u);
+  const cv::Mat& v = imgs.back().image;
+  EXPECT_EQ(v.cols, 320);
+  EXPECT_EQ(v.rows, 240);
+  EXPECT_EQ(v.type(), CV_8UC1);
+  double lo = 0, hi = 0;
+  cv::minMaxLoc(v, &lo, &hi);
+  EXPECT_EQ(hi, 255.0) << "no change is white";
+  EXPECT_EQ(lo, 0.0) << "the most changed pixel is black";
+  EXPECT_EQ(imgs.back().frame, 30u) << "frame = the J's last camera frame";
+}
+
 TEST_F(DichStages, MismatchedDifferenceParametersAreRefused) {
   dichflow::testing::GraphHarness h;
   h.source<Image>("t.frames", repeat(30, 0, 6, 0));
