@@ -8,9 +8,9 @@ dichflow: 1
 name: repeat-offline
 description: teach record + repeat record -> estimates.csv, similarity_map.png, shift_map.png, summary.yaml
 variables:
-  teach: records/teach
-  repeat: records/repeat
-  output: out/repeat-offline
+  teach: ../records/teach
+  repeat: ../records/repeat
+  output: ../out/repeat-offline
   ground_truth: ""               # CSV from graphs/ground_truth.yaml (or ranges / simulator truth); "" = none
   initial: start_of_route
   pace: max                      # or recorded: replay at the recorded rate

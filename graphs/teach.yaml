@@ -7,7 +7,7 @@ dichflow: 1
 name: teach
 description: camera + keyboard -> T-Frog drive; camera + commands + odometry -> teach record
 variables:
-  record: records/teach          # output teach record (refused if it exists, unless overwrite=true)
+  record: ../records/teach       # output teach record (refused if it exists, unless overwrite=true)
   overwrite: false
   camera: "0"                    # /dev/video0 (or a path)
   width: 640
