@@ -5,10 +5,10 @@
 dichflow: 1
 name: extremis-contrast
 variables:
-  teach: records/teach
-  repeat: records/repeat
+  teach: ../../records/teach
+  repeat: ../../records/repeat
   ground_truth: ""
-  output: out/extremis/contrast
+  output: ../../out/extremis/contrast
   c: 0.5
   tau: 5
   width: 256
