@@ -74,25 +74,40 @@ class ConfigImpl : public Config {
   std::map<std::string, std::shared_ptr<Resource>> resources_;
 };
 
+// Timing samples with bounded memory: count, mean and max are exact; percentiles come from a uniform
+// reservoir of at most kCap samples, so a robot running for days does not grow without bound.
 struct Samples {
+  static constexpr std::size_t kCap = 100000;
   std::mutex mu;
-  std::vector<float> ms;
+  std::vector<float> reservoir;
+  std::uint64_t n = 0;
+  double sum = 0, max_seen = 0;
+  std::uint64_t rng = 0x9e3779b97f4a7c15ull;
   void add(double v) {
     std::lock_guard lk(mu);
-    if (ms.size() < 2'000'000) ms.push_back(static_cast<float>(v));
+    ++n;
+    sum += v;
+    max_seen = std::max(max_seen, v);
+    if (reservoir.size() < kCap) {
+      reservoir.push_back(static_cast<float>(v));
+      return;
+    }
+    rng ^= rng << 13;  // xorshift64: cheap, and deterministic for a given sequence of calls
+    rng ^= rng >> 7;
+    rng ^= rng << 17;
+    const std::uint64_t k = rng % n;
+    if (k < kCap) reservoir[k] = static_cast<float>(v);
   }
   void summarize(std::uint64_t& count, double& mean, double& p50, double& p99, double& max) {
     std::lock_guard lk(mu);
-    count = ms.size();
-    if (ms.empty()) return;
-    std::vector<float> s = ms;
+    count = n;
+    if (n == 0) return;
+    std::vector<float> s = reservoir;
     std::sort(s.begin(), s.end());
-    double sum = 0;
-    for (float x : s) sum += x;
-    mean = sum / s.size();
+    mean = sum / static_cast<double>(n);
     p50 = s[s.size() / 2];
     p99 = s[std::min(s.size() - 1, static_cast<std::size_t>(s.size() * 0.99))];
-    max = s.back();
+    max = max_seen;
   }
 };
 

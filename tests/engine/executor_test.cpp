@@ -378,6 +378,27 @@ TEST(Executor, MessageTypeIsCheckedWhenRead) {
   EXPECT_NE(r.error.find("message holds dichflow.Scalar, read as dichflow.VelocityCommand"), std::string::npos) << r.error;
 }
 
+TEST(Executor, StatsStayExactInCountBeyondTheSampleReservoir) {
+  GraphHarness h;
+  // More frames than the 100 000 timing samples kept per stage: counts stay exact, memory stays bounded.
+  auto r = h.run_string(R"(
+stages:
+  c: {type: test.counter, params: {count: 120000}}
+  w: {type: test.work}
+  p: {type: test.expect_count, params: {count: 120000}}
+connections: [c.value -> w.value, w.value -> p.in]
+)");
+  ASSERT_TRUE(r.ok()) << r.error;
+  for (auto& s : r.stages)
+    if (s.stage == "w") {
+      EXPECT_EQ(s.calls, 120000u);
+      EXPECT_GE(s.max_ms, s.p99_ms);
+      EXPECT_GE(s.p99_ms, 0.0);
+    }
+  ASSERT_EQ(r.latencies.size(), 1u);
+  EXPECT_EQ(r.latencies[0].count, 120000u);
+}
+
 TEST(Executor, StatsCountCallsAndLatency) {
   GraphHarness h;
   auto r = h.run_string(R"(
