@@ -152,7 +152,8 @@ double ReportSink::teach_index_of_frame(double frame) const {
     auto i = mem.info(k);
     return 0.5 * (static_cast<double>(i.first_frame) + static_cast<double>(i.last_frame));
   };
-  if (frame <= centre(0)) return (frame - centre(0)) / std::max(1.0, centre(std::min<std::size_t>(1, n - 1)) - centre(0) + 1e-9 * 0);
+  // Outside the record, extend linearly with the spacing of the first / last two images (at least one frame).
+  if (frame <= centre(0)) return (frame - centre(0)) / std::max(1.0, centre(std::min<std::size_t>(1, n - 1)) - centre(0));
   std::size_t lo = 0, hi = n - 1;
   if (frame >= centre(hi)) return static_cast<double>(hi) + (frame - centre(hi)) / std::max(1.0, centre(hi) - centre(hi > 0 ? hi - 1 : 0));
   while (hi - lo > 1) {
