@@ -21,24 +21,8 @@ Engine::Engine(bool default_search_path) : registry_(std::make_unique<Registry>(
 Engine::~Engine() = default;
 
 void Engine::add_plugin_dir(fs::path dir, std::string origin) {
-  // Command-line directories come before DICHFLOW_PLUGIN_PATH: insert them in front of the environment's.
-  auto existing = registry_->search_path();
-  std::vector<std::pair<fs::path, std::string>> dirs;
-  bool inserted = false;
-  for (auto& [d, o] : existing) {
-    if (!inserted && o == "DICHFLOW_PLUGIN_PATH" && origin != "DICHFLOW_PLUGIN_PATH") {
-      dirs.emplace_back(dir, origin);
-      inserted = true;
-    }
-    dirs.emplace_back(d, o);
-  }
-  if (!inserted) dirs.emplace_back(dir, origin);
-  auto replacement = std::make_unique<Registry>();
-  for (auto& [d, o] : dirs) replacement->add_search_dir(d, o);
-  // Keep types registered in-process.
-  for (auto* s : stages()) replacement->add_stage(*s, s->plugin);
-  for (auto* r : resources()) replacement->add_resource(*r, r->plugin);
-  registry_ = std::move(replacement);
+  // Directories given by the caller (the command line) are searched before DICHFLOW_PLUGIN_PATH's.
+  registry_->add_search_dir_before(std::move(dir), std::move(origin), "DICHFLOW_PLUGIN_PATH");
 }
 
 void Engine::add_stage(StageSpec spec, std::string owner) { registry_->add_stage(std::move(spec), owner); }

@@ -66,6 +66,11 @@ void Registry::add_resource(ResourceSpec spec, const std::string& owner) {
 
 void Registry::add_search_dir(fs::path dir, std::string origin) { dirs_.emplace_back(std::move(dir), std::move(origin)); }
 
+void Registry::add_search_dir_before(fs::path dir, std::string origin, const std::string& before_origin) {
+  auto it = std::find_if(dirs_.begin(), dirs_.end(), [&](auto& d) { return d.second == before_origin; });
+  dirs_.emplace(it, std::move(dir), std::move(origin));
+}
+
 std::vector<std::pair<std::string, std::string>> Registry::search_path() const {
   std::vector<std::pair<std::string, std::string>> out;
   for (auto& [d, o] : dirs_) out.emplace_back(d.string(), o);

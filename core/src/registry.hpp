@@ -17,6 +17,9 @@ class Registry {
   void add_resource(ResourceSpec spec, const std::string& owner);
 
   void add_search_dir(std::filesystem::path dir, std::string origin);
+  // Inserts before the first directory that came from `origin` (e.g. command-line directories go before
+  // DICHFLOW_PLUGIN_PATH's), or at the end when there is none.
+  void add_search_dir_before(std::filesystem::path dir, std::string origin, const std::string& before_origin);
   std::vector<std::pair<std::string, std::string>> search_path() const;
 
   // Loads every plugin file found in the search path followed by `extra` (graph-file directories, given
