@@ -3,7 +3,7 @@
 //  (b) global search over a 1000-image teach record, 1 thread
 //  (c) TeachMemory bytes per J and warm-cache start-up for 1000 images
 //  (d) difference image time per 640x480 camera frame
-// Usage: dich_algo_bench [cache_dir]   (default: <tmp>/dich_bench_cache, removed at the end)
+// Usage: dich_algo_bench [--only=abcd] [cache_dir]   (default cache: <tmp>/dich_bench_cache, removed at the end)
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -71,8 +71,18 @@ void baseline_shift(const cv::Mat& teach, const cv::Mat& repeat, int w_c, std::v
 }  // namespace
 
 int main(int argc, char** argv) {
-  const std::string cache_dir = argc > 1 ? argv[1] : (std::filesystem::temp_directory_path() / "dich_bench_cache").string();
-  const bool remove_cache = argc <= 1;
+  std::string only = "abcd", cache_arg;
+  for (int a = 1; a < argc; ++a) {
+    const std::string s = argv[a];
+    if (s.rfind("--only=", 0) == 0)
+      only = s.substr(7);
+    else
+      cache_arg = s;
+  }
+  auto part = [&](char c) { return only.find(c) != std::string::npos; };
+  const std::string cache_dir =
+      !cache_arg.empty() ? cache_arg : (std::filesystem::temp_directory_path() / "dich_bench_cache").string();
+  const bool remove_cache = cache_arg.empty();
   cv::setNumThreads(1);
   std::printf("DICH benchmarks (other builds may be running on this 2-core machine; figures are wall time)\n");
 
@@ -81,7 +91,7 @@ int main(int argc, char** argv) {
   const SyntheticScene scene(640, 480, 10600, 2024);
 
   // (d) difference images per camera frame
-  {
+  if (part('d')) {
     SyntheticSequence seq(scene, 301, 0, 2, 0, 1.0, 1, "bench-d");
     std::vector<cv::Mat> frames;
     for (size_t f = 0; f < seq.size(); ++f) frames.push_back(seq.frame(f));
@@ -117,7 +127,7 @@ int main(int argc, char** argv) {
               mem->coarse_width() * mem->coarse_height(), mem->total_bytes() / 1e6, build_ms, open_ms, ready_ms,
               mem->from_cache());
 
-  {
+  if (part('b')) {
     tbb::global_control one(tbb::global_control::max_allowed_parallelism, 1);
     // Repeat starts at teach J 600 (kidnapped), same speed, other sensor noise.
     SyntheticSequence rep_seq(scene, 5 * 14 + 1, 600 * 5 * 2, 2, 0, 1.0, 3, "bench-kidnap");
@@ -140,7 +150,7 @@ int main(int argc, char** argv) {
   }
 
   // (a) pairing + shift per repeat J vs baseline, on the first 300 teach J's; repeat = same route.
-  {
+  if (part('a')) {
     SyntheticSequence rep_seq(scene, 5 * 140 + 1, 0, 2, 0, 1.0, 4, "bench-repeat");
     const auto rep = difference_images(rep_seq, dp);
     const int warm = 20;

@@ -114,17 +114,26 @@ TEST(Similarity, IntegerKernelsEqualFloatReference) {
     ap.alpha = c.alpha;
     ap.max_count = 40;
     ap.cutoff = 0.0;
-    const TeachFeatures tf(teach, ap.side(), c.beta);
+    // Features are laid out for the kernel they serve.
+    const TeachFeatures tf(teach, ap.side(), c.beta);  // for this CPU's best kernel
+    const TeachFeatures tf_float(teach, ap.side(), c.beta, NccKernel::float_simd);
+    const TeachFeatures tf_avx2(teach, ap.side(), c.beta, NccKernel::avx2);
+    const TeachFeatures tf_vnni(teach, ap.side(), c.beta, NccKernel::vnni512);
+    auto features_for = [&](NccKernel k) -> const TeachFeatures& {
+      return k == NccKernel::avx2 ? tf_avx2 : k == NccKernel::vnni512 ? tf_vnni : tf;
+    };
     const RepeatFeatures rf = make_repeat_features(repeat, ap);
     ASSERT_FALSE(rf.templates.empty());
     EXPECT_EQ(tf.small_, c.maxv <= 127);
+    EXPECT_TRUE(tf_float.quad_.empty());
+    EXPECT_EQ(tf.padded_.empty(), tf.small_ && resolve_kernel(NccKernel::automatic) != NccKernel::float_simd);
     const int nd = 2 * c.beta + 1;
     std::vector<float> ref(nd * nd), got(nd * nd);
     for (size_t k = 0; k < rf.templates.size(); ++k)
       for (auto border : {BorderMode::zero_pad, BorderMode::clip}) {
-        neighbourhood_ncc(tf, rf, k, border, ref.data(), NccKernel::float_simd);
+        neighbourhood_ncc(tf_float, rf, k, border, ref.data(), NccKernel::float_simd);
         for (auto kernel : {NccKernel::avx2, NccKernel::vnni512, NccKernel::automatic}) {
-          neighbourhood_ncc(tf, rf, k, border, got.data(), kernel);
+          neighbourhood_ncc(features_for(kernel), rf, k, border, got.data(), kernel);
           for (int o = 0; o < nd * nd; ++o) {
             if (std::isnan(ref[o])) {
               ASSERT_TRUE(std::isnan(got[o]));
@@ -134,7 +143,8 @@ TEST(Similarity, IntegerKernelsEqualFloatReference) {
                                       << " offset " << o << " kernel " << static_cast<int>(kernel);
           }
           // The VNNI path has its own vector epilogue (fused multiply-add rounding may differ by an ulp).
-          EXPECT_NEAR(aroi_similarity(tf, rf, k, border, kernel), aroi_similarity(tf, rf, k, border, NccKernel::float_simd), 1e-6);
+          EXPECT_NEAR(aroi_similarity(features_for(kernel), rf, k, border, kernel),
+                      aroi_similarity(tf_float, rf, k, border, NccKernel::float_simd), 1e-6);
         }
       }
   }

@@ -65,7 +65,8 @@ PairingTracker::PairingTracker(std::shared_ptr<const TeachMemory> teach, const A
       p_(pairing),
       cache_(teach_, aroi.side(), sim.beta,
              sim.teach_cache_images > 0 ? static_cast<size_t>(sim.teach_cache_images)
-                                        : static_cast<size_t>(pairing.w_t + 32)) {
+                                        : static_cast<size_t>(pairing.w_t + 32),
+             sim.kernel) {
   aroi_.validate();
   sim_.validate();
   p_.validate();

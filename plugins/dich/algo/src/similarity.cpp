@@ -16,6 +16,24 @@ namespace {
 
 constexpr int kLanes = 32;  // offsets per SIMD chunk: 2*beta+1 = 25 fits one chunk at Table 5.1 values
 
+// True when padded rows R0 ... R0+nrows-1 of the teach image have no non-zero pixel in columns [c0, c1): the
+// kernels skip such rows, which is exact (they would only add zeros). One bit per pixel, 64 per word.
+inline bool rows_empty(const std::uint64_t* __restrict mask, size_t words, int R0, int nrows, int c0, int c1) {
+  const int w0 = c0 >> 6, w1 = (c1 - 1) >> 6;
+  const std::uint64_t first = ~0ULL << (c0 & 63), last = ~0ULL >> (63 - ((c1 - 1) & 63));
+  for (int d = 0; d < nrows; ++d) {
+    const std::uint64_t* row = mask + static_cast<size_t>(R0 + d) * words;
+    if (w0 == w1) {
+      if (row[w0] & first & last) return false;
+      continue;
+    }
+    if ((row[w0] & first) || (row[w1] & last)) return false;
+    for (int w = w0 + 1; w < w1; ++w)
+      if (row[w]) return false;
+  }
+  return true;
+}
+
 // 16 floats as one value: one zmm register on AVX-512, two ymm on AVX2, four xmm otherwise. Written with GCC
 // vector extensions because the auto-vectorizer did not keep the accumulators in registers.
 typedef float v16f __attribute__((vector_size(64)));
@@ -26,8 +44,8 @@ typedef float v16f __attribute__((vector_size(64)));
 // row is skipped when both teach rows are empty across the neighbourhood width.
 // Compiled for AVX-512, AVX2+FMA and baseline x86-64; the loader picks the best one for the CPU.
 __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
-void cross_terms(const float* __restrict padded, size_t stride, const std::uint16_t* __restrict prefix,
-                 size_t prefix_stride, int u, int v, int l, int beta, const SparsePixel* __restrict px,
+void cross_terms(const float* __restrict padded, size_t stride, const std::uint64_t* __restrict mask,
+                 size_t mask_words, int u, int v, int l, int beta, const SparsePixel* __restrict px,
                  const std::uint32_t* __restrict row_start, int n_chunks, float* __restrict acc) {
   static_assert(kLanes == 32, "two v16f per chunk");
   const int nd = 2 * beta + 1;
@@ -40,10 +58,7 @@ void cross_terms(const float* __restrict padded, size_t stride, const std::uint1
         const std::uint32_t qb = row_start[r], qe = row_start[r + 1];
         if (qb == qe) continue;
         const int R = u + r + dyi;
-        const std::uint16_t* pr = prefix + static_cast<size_t>(R) * prefix_stride;
-        const bool empty0 = pr[v + span] == pr[v];
-        const bool empty1 = !two || pr[prefix_stride + v + span] == pr[prefix_stride + v];
-        if (empty0 && empty1) continue;
+        if (rows_empty(mask, mask_words, R, two ? 2 : 1, v, v + span)) continue;
         const float* row = padded + static_cast<size_t>(R) * stride + v + ch * kLanes;
         for (std::uint32_t q = qb; q < qe; ++q) {
           const float t = px[q].value;
@@ -82,28 +97,67 @@ constexpr int kMaxRowsPerPass = 5;  // buffers and spare rows are sized for the 
 // Offset rows per pass: 5 when it divides 2*beta+1 (Table 5.1: 25 rows, no wasted row), else 4.
 inline int rows_per_pass(int nd) { return nd % 5 == 0 ? 5 : 4; }
 
+// The teach image's quad rows. (Skipping template rows whose DY teach rows are empty across the neighbourhood,
+// as the float kernel does, made these kernels slower: such groups are rare and the test costs a branch.)
+struct TeachRows {
+  const std::uint32_t* quad;
+  size_t qs;
+};
+using QuadRun = RepeatFeatures::QuadRun;
+
+// The runs of one template, by length.
+struct TemplateRuns {
+  const QuadRun* run[4];
+  size_t count[4];
+};
+
+// One run of K template rows in column group q: teach rows base + (row + d) * bs, d = 0 ... DY+K-2, each loaded
+// once (64 bytes, expanded in registers to 32 lanes of 4 consecutive bytes) and multiplied with every template
+// word that meets it at an offset row in [0, DY).
+template <int K, int DY>
+__attribute__((target("avx512f,avx512bw,avx512vnni,avx512vbmi"), always_inline)) inline void vnni_add_runs(
+    __m512i (&a)[DY][2], const std::uint8_t* __restrict base, size_t bs, const QuadRun* __restrict runs, size_t n,
+    __m512i lanes0, __m512i lanes1) {
+  for (size_t k = 0; k < n; ++k) {
+    __m512i w[K];
+#pragma GCC unroll 4
+    for (int i = 0; i < K; ++i) w[i] = _mm512_set1_epi32(static_cast<int>(runs[k].value[i]));
+    const std::uint8_t* b = base + static_cast<size_t>(runs[k].row) * bs + 4 * runs[k].quad;
+#pragma GCC unroll 8
+    for (int d = 0; d < DY + K - 1; ++d) {
+      const __m512i raw = _mm512_loadu_si512(b + d * bs);
+      const __m512i x0 = _mm512_permutexvar_epi8(lanes0, raw), x1 = _mm512_permutexvar_epi8(lanes1, raw);
+#pragma GCC unroll 4
+      for (int i = 0; i < K; ++i) {
+        const int dd = d - i;  // template row r+i meets teach row r+d at offset row dd
+        if (dd < 0 || dd >= DY) continue;
+        a[dd][0] = _mm512_dpbusd_epi32(a[dd][0], x0, w[i]);
+        a[dd][1] = _mm512_dpbusd_epi32(a[dd][1], x1, w[i]);
+      }
+    }
+  }
+}
+
 template <int DY>
-__attribute__((target("avx512f,avx512bw,avx512vnni")))
-void cross_terms_vnni512_t(const std::uint32_t* __restrict quad, size_t qs, int u, int v, int l, int nd, int n16,
-                           const std::uint32_t* __restrict tq, int nq, std::int32_t* __restrict out) {
+__attribute__((target("avx512f,avx512bw,avx512vnni,avx512vbmi")))
+void cross_terms_vnni512_t(const std::uint8_t* bytes, size_t bs, int u, int v, int nd, int n16, const TemplateRuns& tr,
+                           std::int32_t* __restrict out) {
   const size_t ow = static_cast<size_t>(n16) * 16;
+  // Lane i of the first (second) 16 holds bytes i ... i+3 (16+i ... 16+i+3) of the 64 loaded.
+  alignas(64) std::uint8_t idx[2][64];
+  for (int h = 0; h < 2; ++h)
+    for (int i = 0; i < 16; ++i)
+      for (int j = 0; j < 4; ++j) idx[h][4 * i + j] = static_cast<std::uint8_t>(16 * h + i + j);
+  const __m512i lanes0 = _mm512_load_si512(idx[0]), lanes1 = _mm512_load_si512(idx[1]);
   for (int dy0 = 0; dy0 < nd; dy0 += DY) {
     for (int ch = 0; ch < n16; ch += 2) {
       __m512i a[DY][2];
       for (auto& x : a) x[0] = x[1] = _mm512_setzero_si512();
-      for (int r = 0; r < l; ++r) {
-        const std::uint32_t* trow = tq + static_cast<size_t>(r) * nq;
-        const std::uint32_t* base = quad + static_cast<size_t>(u + r + dy0) * qs + v + ch * 16;
-        for (int q = 0; q < nq; ++q) {
-          if (!trow[q]) continue;
-          const __m512i t = _mm512_set1_epi32(static_cast<int>(trow[q]));
-          const std::uint32_t* b = base + 4 * q;
-          for (int d = 0; d < DY; ++d) {
-            a[d][0] = _mm512_dpbusd_epi32(a[d][0], _mm512_loadu_si512(b + d * qs), t);
-            a[d][1] = _mm512_dpbusd_epi32(a[d][1], _mm512_loadu_si512(b + d * qs + 16), t);
-          }
-        }
-      }
+      const std::uint8_t* base = bytes + static_cast<size_t>(u + dy0) * bs + v + ch * 16;
+      vnni_add_runs<4, DY>(a, base, bs, tr.run[3], tr.count[3], lanes0, lanes1);
+      vnni_add_runs<3, DY>(a, base, bs, tr.run[2], tr.count[2], lanes0, lanes1);
+      vnni_add_runs<2, DY>(a, base, bs, tr.run[1], tr.count[1], lanes0, lanes1);
+      vnni_add_runs<1, DY>(a, base, bs, tr.run[0], tr.count[0], lanes0, lanes1);
       for (int d = 0; d < DY; ++d) {
         std::int32_t* o = out + static_cast<size_t>(dy0 + d) * ow + ch * 16;
         _mm512_storeu_si512(o, a[d][0]);
@@ -113,39 +167,44 @@ void cross_terms_vnni512_t(const std::uint32_t* __restrict quad, size_t qs, int 
   }
 }
 
-void cross_terms_vnni512(const std::uint32_t* quad, size_t qs, int u, int v, int l, int nd, int n16,
-                         const std::uint32_t* tq, int nq, std::int32_t* out) {
+void cross_terms_vnni512(const std::uint8_t* bytes, size_t bs, int u, int v, int nd, int n16, const TemplateRuns& tr,
+                         std::int32_t* out) {
   if (rows_per_pass(nd) == 5)
-    cross_terms_vnni512_t<5>(quad, qs, u, v, l, nd, n16, tq, nq, out);
+    cross_terms_vnni512_t<5>(bytes, bs, u, v, nd, n16, tr, out);
   else
-    cross_terms_vnni512_t<4>(quad, qs, u, v, l, nd, n16, tq, nq, out);
+    cross_terms_vnni512_t<4>(bytes, bs, u, v, nd, n16, tr, out);
 }
 
 // AVX2: maddubs (u8 x s8 -> pairs summed in int16) then madd with ones (-> int32). Exact because teach and
 // template values are <= 127: a pair sum is at most 2 * 127 * 127 = 32258 < 32767.
+__attribute__((target("avx2"), always_inline)) inline void avx2_add_word(__m256i (&a)[2][2], const std::uint32_t* base,
+                                                                     size_t qs, std::uint32_t word, int row, int q,
+                                                                     __m256i ones) {
+  const __m256i w = _mm256_set1_epi32(static_cast<int>(word));
+  const std::uint32_t* b = base + static_cast<size_t>(row) * qs + 4 * q;
+  for (int d = 0; d < 2; ++d)
+    for (int h = 0; h < 2; ++h) {
+      const __m256i x = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(b + d * qs + h * 8));
+      a[d][h] = _mm256_add_epi32(a[d][h], _mm256_madd_epi16(_mm256_maddubs_epi16(x, w), ones));
+    }
+}
+
 __attribute__((target("avx2")))
-void cross_terms_avx2(const std::uint32_t* __restrict quad, size_t qs, int u, int v, int l, int nd, int n16,
-                      const std::uint32_t* __restrict tq, int nq, std::int32_t* __restrict out) {
+void cross_terms_avx2(const TeachRows& t, int u, int v, int nd, int n16, const TemplateRuns& tr,
+                      std::int32_t* __restrict out) {
+  const size_t qs = t.qs;
   const size_t ow = static_cast<size_t>(n16) * 16;
   const __m256i ones = _mm256_set1_epi16(1);
   for (int dy0 = 0; dy0 < nd; dy0 += 2) {
     for (int ch = 0; ch < n16; ++ch) {
       __m256i a[2][2];
       for (auto& x : a) x[0] = x[1] = _mm256_setzero_si256();
-      for (int r = 0; r < l; ++r) {
-        const std::uint32_t* trow = tq + static_cast<size_t>(r) * nq;
-        const std::uint32_t* base = quad + static_cast<size_t>(u + r + dy0) * qs + v + ch * 16;
-        for (int q = 0; q < nq; ++q) {
-          if (!trow[q]) continue;
-          const __m256i t = _mm256_set1_epi32(static_cast<int>(trow[q]));
-          const std::uint32_t* b = base + 4 * q;
-          for (int d = 0; d < 2; ++d)
-            for (int h = 0; h < 2; ++h) {
-              const __m256i x = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(b + d * qs + h * 8));
-              a[d][h] = _mm256_add_epi32(a[d][h], _mm256_madd_epi16(_mm256_maddubs_epi16(x, t), ones));
-            }
+      const std::uint32_t* base = t.quad + static_cast<size_t>(u + dy0) * qs + v + ch * 16;
+      for (int K = 1; K <= 4; ++K)
+        for (size_t k = 0; k < tr.count[K - 1]; ++k) {
+          const QuadRun& run = tr.run[K - 1][k];
+          for (int i = 0; i < K; ++i) avx2_add_word(a, base, qs, run.value[i], run.row + i, run.quad, ones);
         }
-      }
       for (int d = 0; d < 2; ++d) {
         std::int32_t* o = out + static_cast<size_t>(dy0 + d) * ow + ch * 16;
         _mm256_storeu_si256(reinterpret_cast<__m256i*>(o), a[d][0]);
@@ -185,7 +244,8 @@ float best_ncc_avx512(const std::int32_t* __restrict cross, size_t ow, const flo
 
 NccKernel detect_kernel() {
   __builtin_cpu_init();
-  if (__builtin_cpu_supports("avx512vnni") && __builtin_cpu_supports("avx512bw")) return NccKernel::vnni512;
+  if (__builtin_cpu_supports("avx512vnni") && __builtin_cpu_supports("avx512bw") && __builtin_cpu_supports("avx512vbmi"))
+    return NccKernel::vnni512;
   if (__builtin_cpu_supports("avx2")) return NccKernel::avx2;
   return NccKernel::float_simd;
 }
@@ -226,19 +286,23 @@ void for_each_ncc(const TeachFeatures& t, const RepeatFeatures::Template& tp, co
 bool compute_cross_int(const TeachFeatures& t, const RepeatFeatures& rf, size_t k, Kernel ks, NccKernel kernel,
                        std::vector<std::int32_t>& iacc) {
   const auto& tp = rf.templates[k];
-  if (kernel == NccKernel::float_simd || !t.small_ || !tp.small || t.quad_.empty()) return false;
+  if (kernel == NccKernel::float_simd || !t.small_ || !tp.small || (t.quad_.empty() && t.bytes_.empty())) return false;
   {
     // Rows rounded up to whole passes; the padding rows are computed (from the spare rows) and dropped.
     const int n16 = 2 * ks.n_chunks;
     const int rows = (ks.nd + kMaxRowsPerPass - 1) / kMaxRowsPerPass * kMaxRowsPerPass + kMaxRowsPerPass;
     iacc.resize(static_cast<size_t>(rows) * n16 * 16);
-    const std::uint32_t* tq = rf.quads.data() + tp.first_quad;
-    if (kernel == NccKernel::vnni512)
-      cross_terms_vnni512(t.quad_.data(), t.quad_stride_, tp.roi.row, tp.roi.col, t.l_, ks.nd, n16, tq,
-                          rf.quads_per_row, iacc.data());
+    TemplateRuns tr;
+    for (int K = 0; K < 4; ++K) {
+      tr.run[K] = rf.runs[K].data() + tp.first_run[K];
+      tr.count[K] = tp.run_count[K];
+    }
+    if (kernel == NccKernel::vnni512 && !t.bytes_.empty())
+      cross_terms_vnni512(t.bytes_.data(), t.bytes_stride_, tp.roi.row, tp.roi.col, ks.nd, n16, tr, iacc.data());
+    else if (!t.quad_.empty())
+      cross_terms_avx2(TeachRows{t.quad_.data(), t.quad_stride_}, tp.roi.row, tp.roi.col, ks.nd, n16, tr, iacc.data());
     else
-      cross_terms_avx2(t.quad_.data(), t.quad_stride_, tp.roi.row, tp.roi.col, t.l_, ks.nd, n16, tq,
-                       rf.quads_per_row, iacc.data());
+      return false;  // features built for VNNI, AVX2 requested: the float kernel (if its rows exist) takes over
   }
   return true;
 }
@@ -252,7 +316,10 @@ void compute_cross(const TeachFeatures& t, const RepeatFeatures& rf, size_t k, K
     for (size_t i = 0; i < acc.size(); ++i) acc[i] = static_cast<float>(iacc[i]);
     return;
   }
-  cross_terms(t.padded_.data(), t.stride_, t.row_prefix_.data(), t.prefix_stride_, tp.roi.row, tp.roi.col, t.l_,
+  if (t.padded_.empty())
+    throw InputError("similarity: these teach features were prepared for the int8 kernels only; build them with "
+                     "NccKernel::float_simd to use the float kernel");
+  cross_terms(t.padded_.data(), t.stride_, t.row_mask_.data(), t.mask_words_, tp.roi.row, tp.roi.col, t.l_,
               t.beta_, rf.pixels.data(), rf.row_start.data() + tp.first_row, ks.n_chunks, acc.data());
 }
 
@@ -274,21 +341,36 @@ RepeatFeatures make_repeat_features(const cv::Mat& J, const AroiParams& params) 
   const std::vector<Aroi> arois = select_arois(J, params);
   const int l = params.side();
   const double n = static_cast<double>(l) * l;
-  rf.quads_per_row = (l + 3) / 4;
   for (const Aroi& a : arois) {
     RepeatFeatures::Template tp;
     tp.roi = a;
     tp.first_row = static_cast<std::uint32_t>(rf.row_start.size());
-    tp.first_quad = static_cast<std::uint32_t>(rf.quads.size());
-    rf.quads.resize(rf.quads.size() + static_cast<size_t>(l) * rf.quads_per_row, 0u);
-    std::uint32_t* tq = rf.quads.data() + tp.first_quad;
+    for (int K = 0; K < 4; ++K) tp.first_run[K] = static_cast<std::uint32_t>(rf.runs[K].size());
+    const int nq = (l + 3) / 4;
+    std::vector<std::uint32_t> dense(static_cast<size_t>(l) * nq, 0u);  // [q * l + r]
     for (int r = 0; r < l; ++r) {
       const std::uint8_t* p = J.ptr<std::uint8_t>(a.row + r) + a.col;
       for (int c = 0; c < l; ++c) {
         if (p[c] > 127) tp.small = false;
-        tq[r * rf.quads_per_row + c / 4] |= static_cast<std::uint32_t>(p[c]) << (8 * (c % 4));
+        dense[static_cast<size_t>(c / 4) * l + r] |= static_cast<std::uint32_t>(p[c]) << (8 * (c % 4));
       }
     }
+    for (int q = 0; q < nq; ++q) {  // maximal vertical runs of non-zero words, cut into pieces of at most 4
+      const std::uint32_t* col = dense.data() + static_cast<size_t>(q) * l;
+      for (int r = 0; r < l;) {
+        if (!col[r]) {
+          ++r;
+          continue;
+        }
+        int K = 1;
+        while (K < 4 && r + K < l && col[r + K]) ++K;
+        QuadRun run{static_cast<std::uint16_t>(r), static_cast<std::uint16_t>(q), {0, 0, 0, 0}};
+        for (int i = 0; i < K; ++i) run.value[i] = col[r + i];
+        rf.runs[K - 1].push_back(run);
+        r += K;
+      }
+    }
+    for (int K = 0; K < 4; ++K) tp.run_count[K] = static_cast<std::uint32_t>(rf.runs[K].size() - tp.first_run[K]);
     std::int64_t s = 0, s2 = 0;
     for (int r = 0; r < l; ++r) {
       rf.row_start.push_back(static_cast<std::uint32_t>(rf.pixels.size()));
@@ -311,33 +393,52 @@ RepeatFeatures make_repeat_features(const cv::Mat& J, const AroiParams& params) 
   return rf;
 }
 
-TeachFeatures::TeachFeatures(const cv::Mat& J, int l, int beta) : l_(l), beta_(beta), rows_(J.rows), cols_(J.cols) {
+TeachFeatures::TeachFeatures(const cv::Mat& J, int l, int beta, NccKernel kernel) { rebuild(J, l, beta, kernel); }
+
+void TeachFeatures::rebuild(const cv::Mat& J, int l, int beta, NccKernel kernel) {
+  l_ = l;
+  beta_ = beta;
+  rows_ = J.rows;
+  cols_ = J.cols;
   if (J.type() != CV_8UC1) throw InputError("teach features: J must be CV_8UC1");
   if (l < 1 || beta < 0 || J.rows < l || J.cols < l)
     throw InputError("teach features: J of " + std::to_string(J.cols) + "x" + std::to_string(J.rows) +
                      " is smaller than the aROI side " + std::to_string(l));
   const int prow = rows_ + 2 * beta, pcol = cols_ + 2 * beta;
   const Kernel ks = kernel_shape(beta);
-  // Slack so the kernel may read n_chunks*kLanes floats from any neighbourhood start without bounds checks.
-  stride_ = static_cast<size_t>(pcol) + static_cast<size_t>(ks.n_chunks) * kLanes;
-  padded_.assign(static_cast<size_t>(prow + 1) * stride_, 0.0f);  // +1 spare row: see cross_terms
-  prefix_stride_ = static_cast<size_t>(pcol) + 1;
-  row_prefix_.assign(static_cast<size_t>(prow + 1) * prefix_stride_, 0);
   cv::Mat pad = cv::Mat::zeros(prow, pcol, CV_8UC1);
   J.copyTo(pad(cv::Rect(beta, beta, cols_, rows_)));
-  for (int r = 0; r < prow; ++r) {
-    const std::uint8_t* p = pad.ptr<std::uint8_t>(r);
-    float* o = padded_.data() + static_cast<size_t>(r) * stride_;
-    std::uint16_t* pre = row_prefix_.data() + static_cast<size_t>(r) * prefix_stride_;
-    for (int c = 0; c < pcol; ++c) {
-      o[c] = p[c];
-      pre[c + 1] = static_cast<std::uint16_t>(pre[c] + (p[c] != 0));
-    }
-  }
   double jmax = 0;
   cv::minMaxLoc(J, nullptr, &jmax);
   small_ = jmax <= 127;
-  if (small_) {
+  const NccKernel use = small_ ? resolve_kernel(kernel) : NccKernel::float_simd;
+
+  // Non-zero mask, with spare all-zero rows for the kernels' last passes (see below).
+  mask_words_ = static_cast<size_t>(pcol + 63) / 64;
+  row_mask_.assign(static_cast<size_t>(prow + kMaxRowsPerPass) * mask_words_, 0);
+  for (int r = 0; r < prow; ++r) {
+    const std::uint8_t* p = pad.ptr<std::uint8_t>(r);
+    std::uint64_t* m = row_mask_.data() + static_cast<size_t>(r) * mask_words_;
+    for (int c = 0; c < pcol; ++c) m[c >> 6] |= static_cast<std::uint64_t>(p[c] != 0) << (c & 63);
+  }
+  quad_.clear();
+  bytes_.clear();
+  padded_.clear();
+  if (use == NccKernel::vnni512) {
+    // Reads of 64 bytes from column v + 16 ch + 4q of up to kMaxRowsPerPass - 1 rows past the end stay inside.
+    bytes_stride_ = static_cast<size_t>(pcol) + static_cast<size_t>(ks.n_chunks) * 2 * 16 + 64;
+    bytes_.assign(static_cast<size_t>(prow + kMaxRowsPerPass) * bytes_stride_, 0);
+    for (int r = 0; r < prow; ++r) std::memcpy(bytes_.data() + static_cast<size_t>(r) * bytes_stride_, pad.ptr(r), pcol);
+  } else if (use == NccKernel::float_simd) {
+    // Slack so the float kernel may read n_chunks*kLanes floats from any neighbourhood start without bounds checks.
+    stride_ = static_cast<size_t>(pcol) + static_cast<size_t>(ks.n_chunks) * kLanes;
+    padded_.assign(static_cast<size_t>(prow + 1) * stride_, 0.0f);  // +1 spare row: see cross_terms
+    for (int r = 0; r < prow; ++r) {
+      const std::uint8_t* p = pad.ptr<std::uint8_t>(r);
+      float* o = padded_.data() + static_cast<size_t>(r) * stride_;
+      for (int c = 0; c < pcol; ++c) o[c] = p[c];
+    }
+  } else {
     // Width: every read of the kernels (column v + dx + 4q + 3 < pcol + 2*16*n_chunks + 4) stays inside.
     quad_stride_ = static_cast<size_t>(pcol) + static_cast<size_t>(ks.n_chunks) * 2 * 16 + 8;
     // Rows: the last pass of up to kMaxRowsPerPass offset rows may read kMaxRowsPerPass - 1 rows past the end.
@@ -351,25 +452,65 @@ TeachFeatures::TeachFeatures(const cv::Mat& J, int l, int beta) : l_(l), beta_(b
                (c + 3 < pcol ? static_cast<std::uint32_t>(p[c + 3]) << 24 : 0u);
     }
   }
-  const IntegralImage s1(pad), s2(pad, true);
+  // Window sums and inverse norms (Eq. B.10-B.17) by separable sliding sums, exact in integers: per row the sums
+  // of l consecutive values and squares, then l consecutive rows of those.
   const int wr = prow - l + 1, wc = pcol - l + 1;
   window_stride_ = static_cast<size_t>(wc);
   window_sum_.resize(static_cast<size_t>(wr) * wc);
   window_inv_.resize(static_cast<size_t>(wr) * wc);
-  const std::int64_t n = static_cast<std::int64_t>(l) * l;
-  for (int r = 0; r < wr; ++r)
-    for (int c = 0; c < wc; ++c) {
-      const std::int64_t a = s1.sum(r, c, r + l, c + l), b = s2.sum(r, c, r + l, c + l);
-      const std::int64_t var_n = n * b - a * a;  // n^2 * variance, exact in integers
-      const size_t i = static_cast<size_t>(r) * wc + c;
-      window_sum_[i] = static_cast<float>(a);
-      window_inv_[i] = var_n > 0 ? static_cast<float>(std::sqrt(static_cast<double>(n) / var_n)) : 0.0f;
+  thread_local std::vector<std::int64_t> hs, hq;  // scratch, kept per thread (fresh pages cost more than the sums)
+  hs.resize(static_cast<size_t>(prow) * wc);
+  hq.resize(hs.size());
+  for (int r = 0; r < prow; ++r) {
+    const std::uint8_t* p = pad.ptr<std::uint8_t>(r);
+    std::int64_t a = 0, q = 0;
+    for (int c = 0; c < l; ++c) {
+      a += p[c];
+      q += p[c] * p[c];
     }
+    std::int64_t* ha = hs.data() + static_cast<size_t>(r) * wc;
+    std::int64_t* hb = hq.data() + static_cast<size_t>(r) * wc;
+    for (int c = 0;; ++c) {
+      ha[c] = a;
+      hb[c] = q;
+      if (c + 1 == wc) break;
+      a += p[c + l] - p[c];
+      q += p[c + l] * p[c + l] - p[c] * p[c];
+    }
+  }
+  thread_local std::vector<std::int64_t> va, vq;
+  va.assign(hs.begin(), hs.begin() + wc);
+  vq.assign(hq.begin(), hq.begin() + wc);
+  for (int r = 1; r < l; ++r)
+    for (int c = 0; c < wc; ++c) {
+      va[c] += hs[static_cast<size_t>(r) * wc + c];
+      vq[c] += hq[static_cast<size_t>(r) * wc + c];
+    }
+  const std::int64_t n = static_cast<std::int64_t>(l) * l;
+  for (int r = 0;; ++r) {
+    float* ws = window_sum_.data() + static_cast<size_t>(r) * wc;
+    float* wi = window_inv_.data() + static_cast<size_t>(r) * wc;
+    for (int c = 0; c < wc; ++c) {
+      const std::int64_t var_n = n * vq[c] - va[c] * va[c];  // n^2 * variance, exact in integers
+      ws[c] = static_cast<float>(va[c]);
+      wi[c] = var_n > 0 ? static_cast<float>(std::sqrt(static_cast<double>(n) / static_cast<double>(var_n))) : 0.0f;
+    }
+    if (r + 1 == wr) break;
+    const std::int64_t* add_a = hs.data() + static_cast<size_t>(r + l) * wc;
+    const std::int64_t* sub_a = hs.data() + static_cast<size_t>(r) * wc;
+    const std::int64_t* add_q = hq.data() + static_cast<size_t>(r + l) * wc;
+    const std::int64_t* sub_q = hq.data() + static_cast<size_t>(r) * wc;
+    for (int c = 0; c < wc; ++c) {
+      va[c] += add_a[c] - sub_a[c];
+      vq[c] += add_q[c] - sub_q[c];
+    }
+  }
 }
 
 size_t TeachFeatures::bytes() const {
-  return padded_.size() * sizeof(float) + row_prefix_.size() * sizeof(std::uint16_t) +
-         (window_sum_.size() + window_inv_.size()) * sizeof(float) + quad_.size() * sizeof(std::uint32_t);
+  return padded_.size() * sizeof(float) + row_mask_.size() * sizeof(std::uint64_t) +
+         (window_sum_.size() + window_inv_.size()) * sizeof(float) + quad_.size() * sizeof(std::uint32_t) +
+         bytes_.size();
 }
 
 NccKernel resolve_kernel(NccKernel requested) {
@@ -399,12 +540,8 @@ float aroi_similarity(const TeachFeatures& teach, const RepeatFeatures& repeat, 
   const Kernel ks = kernel_shape(teach.beta_);
   // Whole neighbourhood empty in the teach image: every window is flat, NCC 0.
   const int span = teach.l_ + 2 * teach.beta_;
-  bool any = false;
-  for (int r = 0; r < span && !any; ++r) {
-    const std::uint16_t* pr = teach.row_prefix_.data() + static_cast<size_t>(tp.roi.row + r) * teach.prefix_stride_;
-    any = pr[tp.roi.col + span] != pr[tp.roi.col];
-  }
-  if (!any) return 0.0f;
+  if (rows_empty(teach.row_mask_.data(), teach.mask_words_, tp.roi.row, span, tp.roi.col, tp.roi.col + span))
+    return 0.0f;
   kernel = resolve_kernel(kernel);
   if (kernel == NccKernel::vnni512) {
     thread_local std::vector<std::int32_t> iacc;
@@ -440,8 +577,14 @@ double similarity(const TeachFeatures& teach, const RepeatFeatures& repeat, Bord
   return s;
 }
 
-TeachFeatureCache::TeachFeatureCache(std::shared_ptr<const TeachMemory> memory, int l, int beta, size_t capacity)
-    : memory_(std::move(memory)), l_(l), beta_(beta), capacity_(std::max<size_t>(capacity, 1)) {
+TeachFeatureCache::TeachFeatureCache(std::shared_ptr<const TeachMemory> memory, int l, int beta, size_t capacity,
+                                     NccKernel kernel)
+    : memory_(std::move(memory)),
+      l_(l),
+      beta_(beta),
+      capacity_(std::max<size_t>(capacity, 1)),
+      kernel_(kernel),
+      pool_(std::make_shared<Pool>()) {
   if (!memory_) throw InputError("teach feature cache: no teach memory");
 }
 
@@ -464,7 +607,29 @@ std::shared_ptr<const TeachFeatures> TeachFeatureCache::get(size_t i) {
       }
     }
   }
-  std::call_once(slot->once, [&] { slot->features = std::make_shared<const TeachFeatures>(memory_->image(i), l_, beta_); });
+  std::call_once(slot->once, [&] {
+    // Reuse the buffers of an evicted image: a fresh 0.7 MB costs ~170 page faults, more than building it.
+    std::unique_ptr<TeachFeatures> tf;
+    {
+      std::lock_guard<std::mutex> lock(pool_->mutex);
+      if (!pool_->spare.empty()) {
+        tf = std::move(pool_->spare.back());
+        pool_->spare.pop_back();
+      }
+    }
+    if (tf)
+      tf->rebuild(memory_->image(i), l_, beta_, kernel_);
+    else
+      tf = std::make_unique<TeachFeatures>(memory_->image(i), l_, beta_, kernel_);
+    slot->features = std::shared_ptr<const TeachFeatures>(
+        tf.release(), [pool = std::weak_ptr<Pool>(pool_)](const TeachFeatures* p) {
+          std::unique_ptr<TeachFeatures> owned(const_cast<TeachFeatures*>(p));  // allocated non-const above
+          if (auto live = pool.lock()) {
+            std::lock_guard<std::mutex> lock(live->mutex);
+            if (live->spare.size() < Pool::kMaxSpare) live->spare.push_back(std::move(owned));
+          }
+        });
+  });
   return slot->features;
 }
 

@@ -105,8 +105,8 @@ enum class BorderMode {
 enum class NccKernel {
   automatic,  ///< the fastest one this CPU supports: int8 AVX-512 VNNI, else int8 AVX2, else float [default]
   float_simd, ///< sparse template x float SIMD rows (portable; also used when a J value exceeds 127)
-  avx2,       ///< dense int8 quads with AVX2 maddubs/madd (falls back to float_simd without AVX2)
-  vnni512,    ///< dense int8 quads with AVX-512 VNNI vpdpbusd (falls back to avx2 without it)
+  avx2,       ///< int8 quads with AVX2 maddubs/madd (falls back to float_simd without AVX2)
+  vnni512,    ///< int8 with AVX-512 VNNI vpdpbusd + VBMI byte permutes (falls back to avx2 without them)
 };
 
 struct SimilarityParams {

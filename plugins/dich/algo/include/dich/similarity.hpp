@@ -42,29 +42,39 @@ struct RepeatFeatures {
     double sum = 0.0;             ///< sum of T
     double mean = 0.0;            ///< mean of T over l^2 pixels
     double inv_norm = 0.0;        ///< 1 / ||T - mean T||; 0 for a flat template (its score is 0)
-    std::uint32_t first_quad = 0; ///< index into quads of this template's l x quads_per_row words
+    std::uint32_t first_run[4] = {};  ///< per run length K = 1..4: index into runs[K-1] of this template's runs
+    std::uint32_t run_count[4] = {};
     bool small = true;            ///< every value <= 127 (the int8 kernels may be used)
   };
   int rows = 0, cols = 0;  ///< size of J'
   std::vector<Template> templates;
   std::vector<SparsePixel> pixels;        ///< all templates' non-zero pixels, row-major per template
   std::vector<std::uint32_t> row_start;   ///< per template: l+1 offsets into pixels, one per template row
-  /// Dense copy for the int8 kernels: per template row, quads_per_row words of 4 int8 values (columns 4q..4q+3,
-  /// zero past l), little-endian.
-  int quads_per_row = 0;
-  std::vector<std::uint32_t> quads;
+  /// For the int8 kernels: the template's non-zero words of 4 int8 values (columns 4q..4q+3 of row r, zero past
+  /// l, little-endian), as vertical runs of K = 1..4 consecutive rows in one column group. Lists rather than a
+  /// dense block so the kernels' inner loops have no branch; runs because the kernels are bounded by teach-row
+  /// loads, not arithmetic, and K words of a run share K + 4 of their 5K teach-row loads.
+  struct QuadRun {
+    std::uint16_t row, quad;   ///< first row r and column group q
+    std::uint32_t value[4];    ///< words of rows r ... r+K-1 (the rest 0)
+  };
+  std::vector<QuadRun> runs[4];  ///< runs[K-1]: runs of K rows
 };
 
 /// Selects the aROIs of J' (Algorithm 1) and prepares their sparse templates.
 RepeatFeatures make_repeat_features(const cv::Mat& J, const AroiParams& params);
 
-/// One teach J prepared for aROI matching with side l and padding beta: zero-padded float copy, per-row
-/// non-zero prefix counts (for skipping empty rows), and for every l x l window of the padded image its sum
-/// and inverse norm (Eq. B.10-B.17 via integral images), plus the int8 quad copy. About 1.1 MB for 256x192,
-/// l = 25, beta = 12.
+/// One teach J prepared for aROI matching with side l and padding beta: a zero-padded copy in the layout of
+/// the kernel it serves (int8 quads, or float rows for the float kernel and for J's with values > 127), a
+/// one-bit-per-pixel non-zero mask (for skipping empty rows), and for every l x l window of the padded image
+/// its sum and inverse norm (Eq. B.10-B.17). About 0.7 MB for 256x192, l = 25, beta = 12 (int8).
 class TeachFeatures {
  public:
-  TeachFeatures(const cv::Mat& J, int l, int beta);
+  /// `kernel`: the NCC kernel these features will be used with (automatic = the best one of this CPU). Features
+  /// built for an int8 kernel serve every int8 kernel; the float kernel needs features built for it.
+  TeachFeatures(const cv::Mat& J, int l, int beta, NccKernel kernel = NccKernel::automatic);
+  /// Rebuilds in place for another J (reusing the allocated buffers).
+  void rebuild(const cv::Mat& J, int l, int beta, NccKernel kernel = NccKernel::automatic);
 
   int l() const { return l_; }
   int beta() const { return beta_; }
@@ -75,17 +85,22 @@ class TeachFeatures {
   // Layout (public for the kernels; treat as read-only).
   int l_ = 0, beta_ = 0, rows_ = 0, cols_ = 0;
   size_t stride_ = 0;                  // floats per padded row (with slack for full-width SIMD reads)
-  size_t prefix_stride_ = 0;           // entries per row_prefix row
+  size_t mask_words_ = 0;              // 64-bit words per row_mask_ row
   size_t window_stride_ = 0;           // entries per window-stat row
-  std::vector<float> padded_;          // (rows + 2 beta) x stride_
-  std::vector<std::uint16_t> row_prefix_;  // (rows + 2 beta) x prefix_stride_
+  std::vector<float> padded_;          // (rows + 2 beta + 1) x stride_; empty when the int8 quads are used
+  std::vector<std::uint64_t> row_mask_;  // bit c of row R: padded pixel (R, c) is non-zero (spare zero rows)
   std::vector<float> window_sum_;      // (rows + 2 beta - l + 1) x window_stride_
   std::vector<float> window_inv_;      // 1 / ||I - mean I|| per window, 0 when flat
   // int8 kernels: quad_[R * quad_stride_ + x] holds padded bytes x ... x+3 of padded row R (little-endian), so
-  // one 32-bit lane feeds four template columns; built only when every value of J is <= 127.
+  // one 32-bit lane feeds four template columns; built only when every value of J is <= 127 and the AVX2
+  // kernel is to be used.
   bool small_ = false;
   size_t quad_stride_ = 0;
-  std::vector<std::uint32_t> quad_;
+  std::vector<std::uint32_t> quad_;  // for the AVX2 kernel
+  // For the VNNI kernel: the padded bytes themselves (it expands them to quads in registers, so the teach image
+  // takes a quarter of the memory traffic and cache space).
+  size_t bytes_stride_ = 0;
+  std::vector<std::uint8_t> bytes_;
 };
 
 /// The implementation NccKernel::automatic resolves to on this CPU (never automatic).
@@ -107,7 +122,8 @@ double similarity(const TeachFeatures& teach, const RepeatFeatures& repeat, Bord
 /// Thread-safe LRU of TeachFeatures over a TeachMemory, shared by everything that scores aROIs.
 class TeachFeatureCache {
  public:
-  TeachFeatureCache(std::shared_ptr<const TeachMemory> memory, int l, int beta, size_t capacity);
+  TeachFeatureCache(std::shared_ptr<const TeachMemory> memory, int l, int beta, size_t capacity,
+                    NccKernel kernel = NccKernel::automatic);
   /// The prepared teach image i (computed once on first use; concurrent callers of the same i wait for it).
   std::shared_ptr<const TeachFeatures> get(size_t teach_index);
   size_t capacity() const { return capacity_; }
@@ -121,8 +137,17 @@ class TeachFeatureCache {
     std::shared_ptr<const TeachFeatures> features;
   };
   std::shared_ptr<const TeachMemory> memory_;
+  // Evicted features return their buffers here (through the shared_ptr deleter, also after eviction while a
+  // user still held them); weakly referenced, so features may outlive the cache.
+  struct Pool {
+    static constexpr size_t kMaxSpare = 4;
+    std::mutex mutex;
+    std::vector<std::unique_ptr<TeachFeatures>> spare;
+  };
   int l_, beta_;
   size_t capacity_;
+  NccKernel kernel_;
+  std::shared_ptr<Pool> pool_;
   mutable std::mutex mutex_;
   std::list<size_t> lru_;  // front = most recent
   std::unordered_map<size_t, std::pair<std::shared_ptr<Slot>, std::list<size_t>::iterator>> map_;
