@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <deque>
 #include <filesystem>
 #include <string>
 
@@ -158,14 +159,25 @@ int main(int argc, char** argv) {
     for (int threads : {1, 2}) {
       tbb::task_arena arena(threads);
       Localizer loc(mem, lp);
-      double ours = 0, base_col = 0, base_map = 0;
-      std::vector<double> ours_steps, base_steps_ms;  // per-step times: the median resists load spikes
-      size_t evals = 0, arois = 0, steps = 0, base_steps = 0, map_steps = 0;
+      double ours = 0, base_col = 0, base_map = 0, base_eq = 0;
+      std::vector<double> ours_steps, base_steps_ms, base_eq_ms;  // per-step times: the median resists load spikes
+      size_t evals = 0, arois = 0, steps = 0, base_steps = 0, map_steps = 0, base_eq_cells = 0;
+      // Equal-work baseline state: the last w_r repeat J's with their aROIs, and the previous teach window.
+      std::deque<std::pair<cv::Mat, std::vector<Aroi>>> recent;
+      std::int64_t prev_lo = 0, prev_hi = 0;
       arena.execute([&] {
         for (const auto& J : rep) {
           auto t = Clock::now();
           const auto r = loc.push(J);
           const double ms = ms_since(t);
+          const std::int64_t lo = r.pairing.window_first, hi = lo + static_cast<std::int64_t>(r.pairing.similarity.size());
+          if (threads == 1) {
+            recent.emplace_back(J.image, select_arois(J.image, lp.aroi));
+            while (recent.size() > static_cast<size_t>(lp.pairing.w_r)) recent.pop_front();
+          }
+          const std::int64_t entered_lo = prev_lo, entered_hi = prev_hi;
+          prev_lo = lo;
+          prev_hi = hi;
           if (static_cast<int>(J.index) < warm) continue;
           ours += ms;
           ours_steps.push_back(ms);
@@ -185,6 +197,21 @@ int main(int argc, char** argv) {
             base_col += ms_since(t);
             base_steps_ms.push_back(ms_since(t));
             ++base_steps;
+            // Equal work: the same cells the tracker computes per J -- the new column, plus every teach image
+            // that entered the window against the w_r - 1 older repeat J's (their column needs it for the fit).
+            t = Clock::now();
+            size_t cells = 0;
+            for (std::int64_t i = lo; i < hi; ++i) {
+              sink += baseline_similarity(mem->image(i), J.image, recent.back().second, lp.similarity.beta);
+              ++cells;
+              if (i >= entered_lo && i < entered_hi) continue;
+              for (size_t e = 0; e + 1 < recent.size(); ++e, ++cells)
+                sink += baseline_similarity(mem->image(i), recent[e].first, recent[e].second, lp.similarity.beta);
+            }
+            baseline_shift(mem->image(r.pairing.teach_index), J.image, lp.shift.w_c, sv);
+            base_eq += ms_since(t);
+            base_eq_ms.push_back(ms_since(t));
+            base_eq_cells += cells;
             if (sink < -1e9) std::printf("?");
             if (map_steps < 2 && J.index % 50 == 0) {  // plain Eq. 3.11: the whole w_t x w_r map every step
               t = Clock::now();
@@ -210,6 +237,10 @@ int main(int argc, char** argv) {
         std::printf("(a) baseline matchTemplate, 1 thread: new column (w_t x aROIs) + shift: %.2f ms mean, %.2f ms "
                     "median per J -> ours is %.1fx (mean) / %.1fx (median) faster\n", base_col / base_steps,
                     median(base_steps_ms), (base_col / base_steps) / (ours / steps), median(base_steps_ms) / med);
+        std::printf("(a) baseline matchTemplate, 1 thread, equal work (%.1f S(i,j) per J: new column + entering teach "
+                    "rows x older columns) + shift: %.2f ms mean, %.2f ms median per J -> ours is %.1fx (mean) / %.1fx "
+                    "(median) faster\n", double(base_eq_cells) / base_steps, base_eq / base_steps, median(base_eq_ms),
+                    (base_eq / base_steps) / (ours / steps), median(base_eq_ms) / med);
         std::printf("(a) baseline matchTemplate, 1 thread: whole w_t x w_r map every J (plain Eq. 3.11): %.0f ms per J "
                     "-> ours is %.0fx faster\n", base_map / map_steps, (base_map / map_steps) / (ours / steps));
       } else {
