@@ -25,6 +25,31 @@ namespace rec = dichflow::record;
 
 bool known(double x) { return !std::isnan(x); }
 
+// Frame buffers the rest of the graph has let go of, refilled instead of allocated: a fresh 0.9 MB buffer per
+// 640x480 frame costs ~225 page faults, as much as reading the frame. A frame leaves the source as a cv::Mat
+// sharing its buffer; when every consumer has dropped it, the pool's header is the only reference left.
+class FramePool {
+ public:
+  explicit FramePool(std::size_t capacity) : capacity_(capacity) { pool_.reserve(capacity); }
+  // A buffer no one else holds (empty the first time; the reader allocates it).
+  cv::Mat& acquire() {
+    for (cv::Mat& m : pool_)
+      if (m.u != nullptr && __atomic_load_n(&m.u->refcount, __ATOMIC_ACQUIRE) == 1) return m;
+    if (pool_.size() < capacity_) return pool_.emplace_back();
+    overflow_ = cv::Mat();  // every pooled buffer is still in use downstream: a fresh one
+    return overflow_;
+  }
+  void clear() {
+    pool_.clear();
+    overflow_ = cv::Mat();
+  }
+
+ private:
+  std::size_t capacity_;
+  std::vector<cv::Mat> pool_;
+  cv::Mat overflow_;
+};
+
 class Reader : public dichflow::Stage {
  public:
   static StageSpec spec() {
@@ -76,7 +101,8 @@ class Reader : public dichflow::Stage {
     row.odom_y = r.odom_y;
     row.odom_theta = r.odom_theta;
     row.has_odom = known(r.odom_x) && known(r.odom_y) && known(r.odom_theta);
-    cv::Mat img = reader_->frame(next_);  // throws RecordError(CorruptFrame) naming the frame
+    cv::Mat& img = frames_.acquire();
+    reader_->frame(next_, img);  // throws RecordError(CorruptFrame) naming the frame
     ctx.set_frame(static_cast<std::uint64_t>(r.frame_number));
     ctx.set_stamp(row.timestamp);
     ctx.out("image", msgs::Image{img, static_cast<std::uint64_t>(r.frame_number), row.timestamp});
@@ -85,7 +111,10 @@ class Reader : public dichflow::Stage {
     ++emitted_;
     return true;
   }
-  void stop() override { reader_.reset(); }
+  void stop() override {
+    reader_.reset();
+    frames_.clear();
+  }
 
  private:
   // One line, redrawn at most ten times a second: [#####.....]  45%  540/1200 frames  350 frames/s
@@ -110,6 +139,7 @@ class Reader : public dichflow::Stage {
   std::int64_t start_ = 0, count_ = 0, step_ = 1, emitted_ = 0;
   rec::OpenOptions options_;
   std::unique_ptr<rec::Reader> reader_;
+  FramePool frames_{32};  // > frames in flight + queued at any usual setting
   std::size_t next_ = 0;
   double fps_ = 30;
 };

@@ -1,6 +1,7 @@
 #include <cerrno>
 #include <charconv>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -32,10 +33,34 @@ struct IndexEntry {
 struct Mapping {
   const unsigned char* data = nullptr;
   std::size_t size = 0;
-  ~Mapping() {
+  ~Mapping() { release(); }
+  void release() {
     if (data != nullptr) ::munmap(const_cast<unsigned char*>(data), size);
+    data = nullptr;
+    size = 0;
   }
 };
+
+// frames.bin stays open for the payload reads (see Reader::frame).
+struct FileHandle {
+  int fd = -1;
+  ~FileHandle() {
+    if (fd >= 0) ::close(fd);
+  }
+};
+
+// Reads exactly `size` bytes at `offset`; false on a short read or an I/O error.
+bool read_at(int fd, unsigned char* out, std::size_t size, std::size_t offset) {
+  while (size > 0) {
+    const ssize_t n = ::pread(fd, out, size, static_cast<off_t>(offset));
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) return false;
+    out += n;
+    size -= static_cast<std::size_t>(n);
+    offset += static_cast<std::size_t>(n);
+  }
+  return true;
+}
 
 std::vector<std::string> split_fields(const std::string& line) {
   std::vector<std::string> fields;
@@ -88,7 +113,8 @@ struct Reader::Impl {
   std::vector<std::string> warnings;
   std::vector<FrameRow> rows;
   std::vector<IndexEntry> index;
-  Mapping map;
+  Mapping map;     // chunk headers are scanned through the mapping (released after the scan)
+  FileHandle file; // payloads are read with pread
 
   // A problem the record survives; strict mode makes it fatal.
   void warn(ErrorKind kind, const std::string& message) {
@@ -247,9 +273,10 @@ Reader Reader::open(const std::string& dir, const OpenOptions& options) {
     s.map.data = static_cast<const unsigned char*>(p);
     s.map.size = static_cast<std::size_t>(st.st_size);
   }
-  ::close(fd);  // the mapping stays valid
+  s.file.fd = fd;  // kept open for the payload reads
 
   const bool damaged = s.scan_chunks(bin_path);
+  s.map.release();  // the headers are in the index now (one resident page per frame otherwise)
   s.parse_table(csv_path);
 
   const std::size_t nb = s.index.size();
@@ -314,30 +341,27 @@ void Reader::frame(std::size_t index, cv::Mat& out) const {
   }
   const IndexEntry& e = s.index[index];
   const ChunkHeader& h = e.header;
-  const unsigned char* payload = s.map.data + e.payload_offset;
   const std::string where = s.dir + ": frame index " + std::to_string(index);
+  out.create(static_cast<int>(h.height), static_cast<int>(h.width), static_cast<int>(h.cv_type));
+  if (!out.isContinuous()) out = cv::Mat(static_cast<int>(h.height), static_cast<int>(h.width), static_cast<int>(h.cv_type));
+  // Payloads are read with pread, not copied out of the mapping: a frame is read once per replay, and touching
+  // the mapped pages cost a page fault per 4 KiB (a third of an offline run's CPU time), then an madvise to
+  // give them back. pread copies from the page cache without mapping anything, so the process does not grow
+  // with the file either.
+  thread_local std::vector<unsigned char> packed;
+  unsigned char* payload = out.data;
+  if (h.codec != kCodecRaw) {
+    packed.resize(h.payload_size);
+    payload = packed.data();
+  }
+  if (!read_at(s.file.fd, payload, h.payload_size, e.payload_offset)) {
+    throw RecordError(ErrorKind::CorruptFrame, where + ": cannot read its " + std::to_string(h.payload_size) +
+                                                   " bytes from frames.bin (" + std::strerror(errno) + ")");
+  }
   if (s.options.verify_crc && crc32(payload, h.payload_size) != h.payload_crc) {
     throw RecordError(ErrorKind::CorruptFrame, where + " fails its CRC check (frames.bin damaged)");
   }
-  out.create(static_cast<int>(h.height), static_cast<int>(h.width), static_cast<int>(h.cv_type));
-  if (!out.isContinuous()) out = cv::Mat(static_cast<int>(h.height), static_cast<int>(h.width), static_cast<int>(h.cv_type));
-  // Frames are read once each when a record is replayed: hand the mapped pages back after the copy, so a
-  // long replay does not grow the process to the size of the file (they stay in the page cache).
-  struct Release {
-    const unsigned char* base;
-    const unsigned char* begin;
-    std::size_t size;
-    ~Release() {
-      static const std::uintptr_t page = static_cast<std::uintptr_t>(::sysconf(_SC_PAGESIZE));
-      const std::uintptr_t first = (reinterpret_cast<std::uintptr_t>(begin) + page - 1) & ~(page - 1);  // whole pages only
-      const std::uintptr_t last = (reinterpret_cast<std::uintptr_t>(begin) + size) & ~(page - 1);
-      if (last > first) ::madvise(reinterpret_cast<void*>(first), last - first, MADV_DONTNEED);
-    }
-  } release{s.map.data, payload, h.payload_size};
-  if (h.codec == kCodecRaw) {
-    std::memcpy(out.data, payload, h.raw_size);
-    return;
-  }
+  if (h.codec == kCodecRaw) return;
   const std::size_t n = ZSTD_decompressDCtx(thread_dctx(), out.data, h.raw_size, payload, h.payload_size);
   if (ZSTD_isError(n) || n != h.raw_size) {
     throw RecordError(ErrorKind::CorruptFrame, where + " does not decompress: " +
