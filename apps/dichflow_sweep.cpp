@@ -3,7 +3,7 @@
 // (pairing and shift error against contrast reduction c or occlusion width w, Figs 5.25 and 5.31), and for any
 // other parameter study.
 //
-//   dichflow-sweep graphs/extremis/contrast.yaml --vary c=0,0.1,0.2,...,0.9 --summary '${output}/summary.yaml' \
+//   dichflow-sweep graphs/extremis/contrast.yaml --vary c=0,0.1,0.2,...,0.9 --summary '${output}/summary.yaml'
 //       --plot pairing_mae --plot shift_mae --output out/extremis/contrast [--set teach=... --set repeat=...]
 //
 // For each value v the graph runs with --set VAR=v and --set output=OUTPUT/VAR=v; then the summary file (a flat

@@ -111,6 +111,11 @@ struct TemplateRuns {
   size_t count[4];
 };
 
+// GCC 12's AVX-512 headers trip -Wuninitialized on their own _mm512_undefined_* placeholders.
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wuninitialized"
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+
 // One run of K template rows in column group q: teach rows base + (row + d) * bs, d = 0 ... DY+K-2, each loaded
 // once (64 bytes, expanded in registers to 32 lanes of 4 consecutive bytes) and multiplied with every template
 // word that meets it at an offset row in [0, DY).
@@ -214,10 +219,6 @@ void cross_terms_avx2(const TeachRows& t, int u, int v, int nd, int n16, const T
   }
 }
 
-// GCC 12's AVX-512 headers trip -Wuninitialized on their own _mm512_undefined_* placeholders.
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wuninitialized"
-#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 // max over the valid offsets of (cross - mean_t * window_sum) * inv_t * window_inv, straight from the int32
 // cross terms (rows of ow offsets), 16 offsets per step; -inf when no offset is valid.
 __attribute__((target("avx512f,avx512bw,avx512vnni")))
@@ -458,18 +459,20 @@ void TeachFeatures::rebuild(const cv::Mat& J, int l, int beta, NccKernel kernel)
   window_stride_ = static_cast<size_t>(wc);
   window_sum_.resize(static_cast<size_t>(wr) * wc);
   window_inv_.resize(static_cast<size_t>(wr) * wc);
-  thread_local std::vector<std::int64_t> hs, hq;  // scratch, kept per thread (fresh pages cost more than the sums)
+  // Row sums fit int32 (l * 255^2 < 2^31 for any l a J allows); scratch kept per thread (fresh pages cost more
+  // than the sums).
+  thread_local std::vector<std::int32_t> hs, hq;
   hs.resize(static_cast<size_t>(prow) * wc);
   hq.resize(hs.size());
   for (int r = 0; r < prow; ++r) {
     const std::uint8_t* p = pad.ptr<std::uint8_t>(r);
-    std::int64_t a = 0, q = 0;
+    std::int32_t a = 0, q = 0;
     for (int c = 0; c < l; ++c) {
       a += p[c];
       q += p[c] * p[c];
     }
-    std::int64_t* ha = hs.data() + static_cast<size_t>(r) * wc;
-    std::int64_t* hb = hq.data() + static_cast<size_t>(r) * wc;
+    std::int32_t* ha = hs.data() + static_cast<size_t>(r) * wc;
+    std::int32_t* hb = hq.data() + static_cast<size_t>(r) * wc;
     for (int c = 0;; ++c) {
       ha[c] = a;
       hb[c] = q;
@@ -496,10 +499,10 @@ void TeachFeatures::rebuild(const cv::Mat& J, int l, int beta, NccKernel kernel)
       wi[c] = var_n > 0 ? static_cast<float>(std::sqrt(static_cast<double>(n) / static_cast<double>(var_n))) : 0.0f;
     }
     if (r + 1 == wr) break;
-    const std::int64_t* add_a = hs.data() + static_cast<size_t>(r + l) * wc;
-    const std::int64_t* sub_a = hs.data() + static_cast<size_t>(r) * wc;
-    const std::int64_t* add_q = hq.data() + static_cast<size_t>(r + l) * wc;
-    const std::int64_t* sub_q = hq.data() + static_cast<size_t>(r) * wc;
+    const std::int32_t* add_a = hs.data() + static_cast<size_t>(r + l) * wc;
+    const std::int32_t* sub_a = hs.data() + static_cast<size_t>(r) * wc;
+    const std::int32_t* add_q = hq.data() + static_cast<size_t>(r + l) * wc;
+    const std::int32_t* sub_q = hq.data() + static_cast<size_t>(r) * wc;
     for (int c = 0; c < wc; ++c) {
       va[c] += add_a[c] - sub_a[c];
       vq[c] += add_q[c] - sub_q[c];
