@@ -58,5 +58,7 @@ function(dichflow_add_graph_test name)
   if(NOT ARG_TIMEOUT)
     set(ARG_TIMEOUT 300)
   endif()
-  set_tests_properties(${name} PROPERTIES TIMEOUT ${ARG_TIMEOUT} LABELS graph)
+  # Test runs keep their plugin types cache in the build tree, not in the user's ~/.cache.
+  set_tests_properties(${name} PROPERTIES TIMEOUT ${ARG_TIMEOUT} LABELS graph
+    ENVIRONMENT "DICHFLOW_CACHE_DIR=${CMAKE_BINARY_DIR}/test-plugin-cache")
 endfunction()

@@ -6,6 +6,7 @@ add_library(dichflow_core SHARED
   src/graph_loader.cpp
   src/resolve.cpp
   src/registry.cpp
+  src/plugin_cache.cpp
   src/executor.cpp
   src/engine.cpp
   src/describe.cpp

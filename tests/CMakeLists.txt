@@ -13,7 +13,8 @@ add_dependencies(cli_tests dichflow dichflow_plugin_testing broken_abi_mismatch 
 # The CMake package: install, build the out-of-tree example plugin against the installed tree, run it.
 add_test(NAME install_and_out_of_tree_plugin
   COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/install/install_and_build_example.sh" "${CMAKE_BINARY_DIR}" "${PROJECT_SOURCE_DIR}")
-set_tests_properties(install_and_out_of_tree_plugin PROPERTIES TIMEOUT 600 LABELS install RUN_SERIAL TRUE)
+set_tests_properties(install_and_out_of_tree_plugin PROPERTIES TIMEOUT 600 LABELS install RUN_SERIAL TRUE
+  ENVIRONMENT "DICHFLOW_CACHE_DIR=${CMAKE_BINARY_DIR}/test-plugin-cache")
 
 # libFuzzer (clang) on the graph loader: a short bounded run here; scripts/fuzz-graph-loader.sh for a long one.
 find_program(CLANGXX_FOR_FUZZ clang++)

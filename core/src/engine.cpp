@@ -1,4 +1,5 @@
 #include <cstdlib>
+#include <set>
 #include <sstream>
 
 #include "graph_model.hpp"
@@ -39,7 +40,14 @@ namespace {
 Graph finish_load(GraphDecl decl, Diagnostics& diags, Registry& reg) {
   std::vector<std::pair<fs::path, std::string>> extra;
   for (auto& [d, where] : decl.plugin_dirs) extra.emplace_back(d, "plugin_path in " + where.str());
-  reg.load_search_path(extra);
+  // Only the plugins that provide the graph's types (and those the types cache does not know yet) are opened:
+  // some pull in large libraries (OpenCV's GUI and video back ends) that a graph without them should not pay for.
+  std::set<std::string> stage_types, resource_types;
+  for (auto& s : decl.stages)
+    if (!s.type.empty()) stage_types.insert(s.type);
+  for (auto& r : decl.resources)
+    if (!r.type.empty()) resource_types.insert(r.type);
+  reg.load_needed(extra, stage_types, resource_types);
   auto resolved = resolve_graph(std::move(decl), reg, diags);
   if (diags.has_errors()) throw GraphError(diags);
   return Graph(resolved);

@@ -9,6 +9,7 @@
 #include <regex>
 #include <sstream>
 
+#include "dichflow/log.hpp"
 #include "dichflow/plugin.hpp"
 #include "dichflow/version.hpp"
 
@@ -162,20 +163,24 @@ PluginInfo Registry::load_file(const fs::path& file, const std::string& origin) 
   return info;
 }
 
-void Registry::load_search_path(const std::vector<std::pair<fs::path, std::string>>& extra) {
+void Registry::scan(const std::vector<std::pair<fs::path, std::string>>& extra,
+                    const std::function<bool(const std::optional<FileStamp>&)>& wanted) {
   std::vector<std::pair<fs::path, std::string>> dirs = dirs_;
   dirs.insert(dirs.end(), extra.begin(), extra.end());
   dirs.emplace_back(install_plugin_dir(), "install directory");
   std::map<std::string, std::string> by_name;  // plugin file name -> first file
   for (auto& p : plugins_) by_name[fs::path(p.file).filename().string()] = p.file;
+  std::set<std::string> walked;  // a directory listed twice is searched once
   for (auto& [dir, origin] : dirs) {
     std::error_code ec;
     fs::path canonical = fs::weakly_canonical(dir, ec);
     if (ec) canonical = dir;
-    bool seen = false;
-    for (auto& [d, o] : searched_) seen |= (d == canonical.string());
-    if (seen) continue;
-    searched_.emplace_back(canonical.string(), origin);
+    if (!walked.insert(canonical.string()).second) continue;
+    // Earlier passes (another graph, a lazy pass) may have searched it already: it is listed once, with the
+    // origin it was first found through, but walked again for the files those passes did not load.
+    bool listed = false;
+    for (auto& [d, o] : searched_) listed |= (d == canonical.string());
+    if (!listed) searched_.emplace_back(canonical.string(), origin);
     if (!fs::is_directory(canonical, ec)) continue;
     std::vector<fs::path> files;
     for (auto& entry : fs::directory_iterator(canonical, ec))
@@ -184,20 +189,98 @@ void Registry::load_search_path(const std::vector<std::pair<fs::path, std::strin
     for (auto& f : files) {
       const std::string key = f.string();
       if (loaded_files_.count(key)) continue;
-      loaded_files_[key] = true;
       const std::string fname = f.filename().string();
       if (auto it = by_name.find(fname); it != by_name.end()) {
+        loaded_files_[key] = true;
+        tried_order_.push_back(key);
         failures_.push_back({key, "shadowed by " + it->second + ", found earlier in the search path; not loaded"});
         continue;
       }
       by_name[fname] = key;
+      // Stamped before dlopen: should the file change in between, the stale stamp makes the next run reload it.
+      const std::optional<FileStamp> stamp = stamp_of(f);
+      if (!wanted(stamp)) continue;
+      loaded_files_[key] = true;
+      tried_order_.push_back(key);
       try {
-        load_file(f, origin);
+        PluginInfo info = load_file(f, origin);
+        if (stamp) cache().put(*stamp, CachedPlugin{info.name, info.stages, info.resources});
       } catch (const PluginLoadError& e) {
+        // Never cached: a broken plugin is tried (and reported) every time, until it is fixed.
+        if (stamp) cache().forget(stamp->path);
         failures_.push_back({e.file(), std::string(e.what()).substr(e.file().size() + 2)});
       }
     }
   }
+}
+
+void Registry::load_search_path(const std::vector<std::pair<fs::path, std::string>>& extra) {
+  scan(extra, [](const std::optional<FileStamp>&) { return true; });
+  cache().save();
+}
+
+void Registry::load_needed(const std::vector<std::pair<fs::path, std::string>>& extra, const std::set<std::string>& stage_types,
+                           const std::set<std::string>& resource_types) {
+  if (!cache().enabled()) {
+    load_search_path(extra);
+    return;
+  }
+  std::set<std::string> missing_stages, missing_resources;
+  for (auto& t : stage_types)
+    if (!find_stage(t)) missing_stages.insert(t);
+  for (auto& t : resource_types)
+    if (!find_resource(t)) missing_resources.insert(t);
+  const Checkpoint before = checkpoint();
+  const std::size_t loaded_before = plugins_.size();
+  scan(extra, [&](const std::optional<FileStamp>& stamp) {
+    const CachedPlugin* cached = stamp ? cache().find(*stamp) : nullptr;
+    if (!cached) return true;  // unknown (new, rebuilt, touched, or a cache miss): load it to learn its types
+    for (auto& t : cached->stages)
+      if (missing_stages.count(t)) return true;
+    for (auto& t : cached->resources)
+      if (missing_resources.count(t)) return true;
+    return false;
+  });
+  cache().save();
+  bool all_found = true;
+  for (auto& t : missing_stages) all_found = all_found && find_stage(t);
+  for (auto& t : missing_resources) all_found = all_found && find_resource(t);
+  if (all_found) {
+    log_debug("plugins: loaded " + std::to_string(plugins_.size() - loaded_before) + " that the graph needs or the types cache " +
+              cache().file().string() + " did not know; the others stay unloaded");
+    return;
+  }
+  // A type no cached plugin provides: a typo, or a stale cache entry with equal size and mtime. Either way
+  // the full load decides, from the state before this pass, so that errors are exactly those of a full load.
+  log_debug("plugins: a type the graph needs is not in the types cache; loading every plugin");
+  rewind(before);
+  load_search_path(extra);
+}
+
+Registry::Checkpoint Registry::checkpoint() const {
+  return {plugins_.size(), failures_.size(), searched_.size(), tried_order_.size()};
+}
+
+void Registry::rewind(const Checkpoint& c) {
+  // Only types registered by the plugins of this pass go, and no graph was resolved against them yet.
+  // Their libraries stay mapped (never dlclose'd, as everywhere here): loading them again finds them.
+  for (std::size_t i = c.plugins; i < plugins_.size(); ++i) {
+    const PluginInfo& p = plugins_[i];
+    for (auto& t : p.stages)
+      if (auto it = stages_.find(t); it != stages_.end() && it->second.plugin == p.file) stages_.erase(it);
+    for (auto& t : p.resources)
+      if (auto it = resources_.find(t); it != resources_.end() && it->second.plugin == p.file) resources_.erase(it);
+  }
+  plugins_.resize(c.plugins);
+  failures_.resize(c.failures);
+  searched_.resize(c.searched);
+  for (std::size_t i = c.tried; i < tried_order_.size(); ++i) loaded_files_.erase(tried_order_[i]);
+  tried_order_.resize(c.tried);
+}
+
+PluginTypesCache& Registry::cache() {
+  if (!cache_) cache_.emplace(PluginTypesCache::default_file());
+  return *cache_;
 }
 
 const StageSpec* Registry::find_stage(const std::string& type) const {

@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <thread>
@@ -89,7 +90,13 @@ Result run(const std::vector<std::string>& args, const std::map<std::string, std
 class Cli : public ::testing::Test {
  protected:
   fs::path dir = fs::temp_directory_path() / ("dichflow_cli_" + std::to_string(::getpid()));
-  void SetUp() override { fs::create_directories(dir); }
+  fs::path cache_file = dir / "cache" / "plugin-types.v1";
+  void SetUp() override {
+    fs::create_directories(dir);
+    // The children inherit it: the plugin types cache goes to the test's directory, never to ~/.cache.
+    ::setenv("DICHFLOW_CACHE_DIR", (dir / "cache").c_str(), 1);
+    ::unsetenv("DICHFLOW_PLUGIN_CACHE");
+  }
   void TearDown() override { fs::remove_all(dir); }
   std::string write(const std::string& name, const std::string& text) {
     std::ofstream(dir / name) << text;
@@ -172,9 +179,37 @@ TEST_F(Cli, BrokenPluginInPathIsReportedNeverSkippedSilently) {
   auto env = run({"plugins"}, {{"DICHFLOW_PLUGIN_PATH", std::string(DICHFLOW_BINARY_DIR) + "/tests/broken_plugins/undefined_symbol"}});
   EXPECT_EQ(env.rc, 3);
   EXPECT_NE(env.err.find("vanished::helper(int)"), std::string::npos) << env.err;
-  auto r = run({"run", write("g.yaml", kGood), "--plugin-path", broken});
-  EXPECT_EQ(r.rc, 0) << "an unrelated broken plugin warns but does not block the run";
-  EXPECT_NE(r.err.find("warning: plugin"), std::string::npos) << r.err;
+  for (int i = 0; i < 2; ++i) {  // also with a warm plugin types cache: broken plugins are never cached
+    auto r = run({"run", write("g.yaml", kGood), "--plugin-path", broken});
+    EXPECT_EQ(r.rc, 0) << "an unrelated broken plugin warns but does not block the run";
+    EXPECT_NE(r.err.find("warning: plugin"), std::string::npos) << r.err;
+  }
+}
+
+TEST_F(Cli, PluginTypesCacheIsWrittenUsedAndDisabled) {
+  auto g = write("g.yaml", kGood);
+  for (int i = 0; i < 2; ++i) {  // cold (writes the cache), then warm (opens only 'testing')
+    auto r = run({"check", g, "--log-level", "debug"});
+    EXPECT_EQ(r.rc, 0) << r.err;
+    EXPECT_TRUE(fs::exists(cache_file));
+    if (i == 1) {
+      EXPECT_NE(r.err.find("plugins: loaded 1 that the graph needs"), std::string::npos) << r.err;
+    }
+  }
+  std::ofstream(cache_file, std::ios::trunc) << "garbage\n";
+  auto corrupt = run({"run", g});
+  EXPECT_EQ(corrupt.rc, 0) << corrupt.err;
+  EXPECT_EQ(corrupt.err, "") << "a corrupt cache is rebuilt silently";
+  auto typo = run({"check", write("typo.yaml", "stages:\n  c: {type: test.countr}\n")});
+  EXPECT_EQ(typo.rc, 2);
+  EXPECT_NE(typo.err.find("did you mean 'test.counter'"), std::string::npos) << typo.err;
+  EXPECT_NE(typo.err.find("found plugins: "), std::string::npos) << typo.err;
+  auto p = run({"plugins"});
+  EXPECT_NE(p.out.find("stage     test.counter"), std::string::npos) << "`plugins` still lists everything";
+  fs::remove_all(dir / "cache");
+  auto off = run({"check", g}, {{"DICHFLOW_PLUGIN_CACHE", "off"}});
+  EXPECT_EQ(off.rc, 0) << off.err;
+  EXPECT_FALSE(fs::exists(cache_file));
 }
 
 TEST_F(Cli, FailingStageExits1WithRootCause) {

@@ -1,6 +1,7 @@
 // libFuzzer entry: any bytes as a graph file. Loading must either succeed or throw GraphError with
 // diagnostics; it must never crash, hang, leak or trip a sanitizer.
 #include <cstdint>
+#include <cstdlib>
 #include <string>
 
 #include "dichflow/engine.hpp"
@@ -12,6 +13,8 @@ struct Nothing : dichflow::Stage {};
 
 dichflow::Engine& engine() {
   static dichflow::Engine* e = [] {
+    // The loader is what is fuzzed: no plugin types cache file is read or written per input.
+    ::setenv("DICHFLOW_PLUGIN_CACHE", "off", 1);
     auto* en = new dichflow::Engine(false);
     using dichflow::msgs::Scalar;
     dichflow::StageSpec src("f.src", "source");

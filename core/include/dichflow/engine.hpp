@@ -179,9 +179,14 @@ class Engine {
   Graph load_string(const std::string& yaml, const std::vector<Override>& overrides = {},
                     const std::string& name = "<string>", const std::filesystem::path& base_dir = ".");
 
-  // Loads every plugin in the search path (plus `extra_dirs`); failures are recorded, not thrown.
+  // Loads every plugin in the search path (plus `extra_dirs`); failures are recorded, not thrown. Loading a
+  // graph does not need this: load_file/load_string open only the plugins that provide the graph's types, those
+  // the plugin types cache does not know yet, and every plugin when a type is still unknown after that (see
+  // docs/architecture.md, "The plugin types cache").
   void load_search_path(const std::vector<std::filesystem::path>& extra_dirs = {});
+  // The plugins loaded so far (after a graph load, possibly only some of those in the search path).
   const std::vector<PluginInfo>& plugins() const;
+  // Failures so far: plugins that could not be loaded, shadowed files, types provided twice.
   const std::vector<PluginFailure>& plugin_failures() const;
   std::vector<std::pair<std::string, std::string>> search_path() const;  // (dir, origin)
   const StageSpec* find_stage(const std::string& type) const;
