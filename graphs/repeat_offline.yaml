@@ -23,7 +23,7 @@ resources:
 include:
   - file: dich/perception.yaml
     as: dich
-    with: {initial: "${initial}", teach_cache: 54}   # w_t + 4 prepared teach images: enough, and 20 MB less than the default
+    with: {initial: "${initial}", teach_cache: 54}   # w_t + 4 prepared teach images (0.5 MB each): enough, 14 MB less than the default
 stages:
   repeat:
     type: record.reader
