@@ -3,6 +3,8 @@ add_executable(dichflow dichflow_main.cpp)
 target_link_libraries(dichflow PRIVATE dichflow_core CLI11::CLI11 Threads::Threads)
 target_compile_options(dichflow PRIVATE ${DICHFLOW_WARNINGS})
 set_target_properties(dichflow PROPERTIES INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
+# Graph loads use the plugin scanner when it is there: building the command line builds it too.
+add_dependencies(dichflow dichflow-plugin-scanner)
 install(TARGETS dichflow EXPORT dichflowTargets RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
 # Parameter sweeps over a graph (extremis experiments). Draws with plot_core from plugins/plot.

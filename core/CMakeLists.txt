@@ -7,6 +7,7 @@ add_library(dichflow_core SHARED
   src/resolve.cpp
   src/registry.cpp
   src/plugin_cache.cpp
+  src/plugin_scanner.cpp
   src/executor.cpp
   src/engine.cpp
   src/describe.cpp
@@ -26,6 +27,19 @@ target_compile_features(dichflow_core PUBLIC cxx_std_20)
 target_compile_options(dichflow_core PRIVATE ${DICHFLOW_WARNINGS})
 # yaml-cpp and TBB stay private: plugins see only the SDK headers.
 target_link_libraries(dichflow_core PRIVATE yaml-cpp TBB::tbb spdlog::spdlog Threads::Threads ${CMAKE_DL_LIBS})
+
+# Learns the types of plugin files the types cache does not know, in a process of its own (plugin_scanner.hpp).
+# The engine looks for it in dichflow/ next to its library, so the build tree mirrors the install tree:
+# <build>/lib/dichflow/ and <prefix>/<libdir>/dichflow/ (beside the plugins directory, like GStreamer's
+# gst-plugin-scanner; a libexec path relative to the library would depend on the libdir layout).
+add_executable(dichflow-plugin-scanner src/plugin_scanner_main.cpp)
+target_link_libraries(dichflow-plugin-scanner PRIVATE dichflow_core)
+target_include_directories(dichflow-plugin-scanner PRIVATE src)
+target_compile_options(dichflow-plugin-scanner PRIVATE ${DICHFLOW_WARNINGS})
+set_target_properties(dichflow-plugin-scanner PROPERTIES
+  RUNTIME_OUTPUT_DIRECTORY "${CMAKE_BINARY_DIR}/lib/dichflow"
+  INSTALL_RPATH "$ORIGIN/..")
+install(TARGETS dichflow-plugin-scanner RUNTIME DESTINATION "${CMAKE_INSTALL_LIBDIR}/dichflow")
 
 # Graph-level test harness for users' tests (GraphHarness).
 add_library(dichflow_testing SHARED src/testing.cpp)

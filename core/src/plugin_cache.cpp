@@ -67,6 +67,8 @@ bool storable(const std::string& s, bool is_type) {
 
 }  // namespace
 
+std::string engine_identity() { return engine_line(); }
+
 std::optional<FileStamp> stamp_of(const fs::path& file) {
   std::error_code ec;
   fs::path canonical = fs::canonical(file, ec);

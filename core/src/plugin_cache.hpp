@@ -24,6 +24,10 @@ struct FileStamp {
 };
 std::optional<FileStamp> stamp_of(const std::filesystem::path& file);  // nullopt when it cannot be stat'ed
 
+// "engine\t<version>\t<plugin ABI>\t<engine library path>\t<size>\t<mtime ns>": what the cache's entries are
+// valid for. The plugin scanner prints it too, so that results from another engine build are not trusted.
+std::string engine_identity();
+
 struct CachedPlugin {
   std::string name;
   std::vector<std::string> stages, resources;

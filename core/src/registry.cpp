@@ -12,6 +12,7 @@
 #include "dichflow/log.hpp"
 #include "dichflow/plugin.hpp"
 #include "dichflow/version.hpp"
+#include "plugin_scanner.hpp"
 
 namespace fs = std::filesystem;
 
@@ -163,24 +164,20 @@ PluginInfo Registry::load_file(const fs::path& file, const std::string& origin) 
   return info;
 }
 
-void Registry::scan(const std::vector<std::pair<fs::path, std::string>>& extra,
-                    const std::function<bool(const std::optional<FileStamp>&)>& wanted) {
+Registry::Walk Registry::walk(const std::vector<std::pair<fs::path, std::string>>& extra) const {
   std::vector<std::pair<fs::path, std::string>> dirs = dirs_;
   dirs.insert(dirs.end(), extra.begin(), extra.end());
   dirs.emplace_back(install_plugin_dir(), "install directory");
   std::map<std::string, std::string> by_name;  // plugin file name -> first file
   for (auto& p : plugins_) by_name[fs::path(p.file).filename().string()] = p.file;
   std::set<std::string> walked;  // a directory listed twice is searched once
+  Walk w;
   for (auto& [dir, origin] : dirs) {
     std::error_code ec;
     fs::path canonical = fs::weakly_canonical(dir, ec);
     if (ec) canonical = dir;
     if (!walked.insert(canonical.string()).second) continue;
-    // Earlier passes (another graph, a lazy pass) may have searched it already: it is listed once, with the
-    // origin it was first found through, but walked again for the files those passes did not load.
-    bool listed = false;
-    for (auto& [d, o] : searched_) listed |= (d == canonical.string());
-    if (!listed) searched_.emplace_back(canonical.string(), origin);
+    w.dirs.emplace_back(canonical.string(), origin);
     if (!fs::is_directory(canonical, ec)) continue;
     std::vector<fs::path> files;
     for (auto& entry : fs::directory_iterator(canonical, ec))
@@ -190,28 +187,83 @@ void Registry::scan(const std::vector<std::pair<fs::path, std::string>>& extra,
       const std::string key = f.string();
       if (loaded_files_.count(key)) continue;
       const std::string fname = f.filename().string();
-      if (auto it = by_name.find(fname); it != by_name.end()) {
-        loaded_files_[key] = true;
-        tried_order_.push_back(key);
-        failures_.push_back({key, "shadowed by " + it->second + ", found earlier in the search path; not loaded"});
-        continue;
-      }
-      by_name[fname] = key;
-      // Stamped before dlopen: should the file change in between, the stale stamp makes the next run reload it.
-      const std::optional<FileStamp> stamp = stamp_of(f);
-      if (!wanted(stamp)) continue;
-      loaded_files_[key] = true;
-      tried_order_.push_back(key);
-      try {
-        PluginInfo info = load_file(f, origin);
-        if (stamp) cache().put(*stamp, CachedPlugin{info.name, info.stages, info.resources});
-      } catch (const PluginLoadError& e) {
-        // Never cached: a broken plugin is tried (and reported) every time, until it is fixed.
-        if (stamp) cache().forget(stamp->path);
-        failures_.push_back({e.file(), std::string(e.what()).substr(e.file().size() + 2)});
-      }
+      std::string shadowed_by;
+      if (auto it = by_name.find(fname); it != by_name.end())
+        shadowed_by = it->second;
+      else
+        by_name[fname] = key;
+      w.files.push_back({f, origin, shadowed_by});
     }
   }
+  return w;
+}
+
+void Registry::scan(const std::vector<std::pair<fs::path, std::string>>& extra,
+                    const std::function<bool(const std::optional<FileStamp>&)>& wanted) {
+  const Walk w = walk(extra);
+  // Earlier passes (another graph, a lazy pass) may have searched a directory already: it is listed once, with
+  // the origin it was first found through, but walked again for the files those passes did not load.
+  for (auto& [dir, origin] : w.dirs) {
+    bool listed = false;
+    for (auto& [d, o] : searched_) listed |= (d == dir);
+    if (!listed) searched_.emplace_back(dir, origin);
+  }
+  for (auto& [f, origin, shadowed_by] : w.files) {
+    const std::string key = f.string();
+    if (!shadowed_by.empty()) {
+      loaded_files_[key] = true;
+      tried_order_.push_back(key);
+      failures_.push_back({key, "shadowed by " + shadowed_by + ", found earlier in the search path; not loaded"});
+      continue;
+    }
+    // Stamped before dlopen: should the file change in between, the stale stamp makes the next run reload it.
+    const std::optional<FileStamp> stamp = stamp_of(f);
+    if (!wanted(stamp)) continue;
+    loaded_files_[key] = true;
+    tried_order_.push_back(key);
+    if (auto crashed = crashed_files_.find(key); crashed != crashed_files_.end()) {
+      if (stamp) cache().forget(stamp->path);
+      failures_.push_back({key, crashed->second});
+      continue;
+    }
+    try {
+      PluginInfo info = load_file(f, origin);
+      if (stamp) cache().put(*stamp, CachedPlugin{info.name, info.stages, info.resources});
+    } catch (const PluginLoadError& e) {
+      // Never cached: a broken plugin is tried (and reported) every time, until it is fixed.
+      if (stamp) cache().forget(stamp->path);
+      failures_.push_back({e.file(), std::string(e.what()).substr(e.file().size() + 2)});
+    }
+  }
+}
+
+void Registry::scan_unknown_out_of_process(const std::vector<std::pair<fs::path, std::string>>& extra) {
+  std::vector<std::string> unknown;
+  std::map<std::string, FileStamp> stamps;  // taken before the scanner opens the files, as scan() does
+  for (auto& c : walk(extra).files) {
+    const std::string key = c.file.string();
+    if (!c.shadowed_by.empty() || crashed_files_.count(key)) continue;
+    const std::optional<FileStamp> stamp = stamp_of(c.file);
+    // Unstat-able files (scan() loads them in-process, which says why) and names the protocol cannot carry.
+    if (!stamp || cache().find(*stamp) || key.find_first_of("\t\n\r") != std::string::npos) continue;
+    unknown.push_back(key);
+    stamps.emplace(key, *stamp);
+  }
+  if (unknown.empty()) return;
+  const fs::path scanner = plugin_scanner_path();
+  if (scanner.empty()) {
+    log_debug("plugins: no plugin scanner (DICHFLOW_PLUGIN_SCANNER=off, or none next to the engine library); "
+              "opening the " + std::to_string(unknown.size()) + " plugin files the types cache does not know in this process");
+    return;
+  }
+  ScanResults results = scan_out_of_process(scanner, unknown);
+  // Cached like an in-process load, so that scan() opens them only if the graph needs them; a failure or a
+  // silent scanner leaves the file uncached, and scan() loads it here and reports it in its own words.
+  for (auto& [file, plugin] : results.loaded) cache().put(stamps.at(file), std::move(plugin));
+  log_debug("plugins: the plugin scanner learnt the types of " + std::to_string(results.loaded.size()) + " of the " +
+            std::to_string(unknown.size()) + " plugin files the types cache did not know" +
+            (results.crashed.empty() ? "" : "; " + std::to_string(results.crashed.size()) + " crashed it"));
+  crashed_files_.merge(results.crashed);
 }
 
 void Registry::load_search_path(const std::vector<std::pair<fs::path, std::string>>& extra) {
@@ -232,6 +284,7 @@ void Registry::load_needed(const std::vector<std::pair<fs::path, std::string>>& 
     if (!find_resource(t)) missing_resources.insert(t);
   const Checkpoint before = checkpoint();
   const std::size_t loaded_before = plugins_.size();
+  scan_unknown_out_of_process(extra);
   scan(extra, [&](const std::optional<FileStamp>& stamp) {
     const CachedPlugin* cached = stamp ? cache().find(*stamp) : nullptr;
     if (!cached) return true;  // unknown (new, rebuilt, touched, or a cache miss): load it to learn its types

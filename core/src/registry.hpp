@@ -53,6 +53,20 @@ class Registry {
   // pass. Shadowing is by file name, first wins, whether or not the first one was loaded.
   void scan(const std::vector<std::pair<std::filesystem::path, std::string>>& extra,
             const std::function<bool(const std::optional<FileStamp>&)>& wanted);
+  // The walk behind scan(), without its effects: the directories in order (canonical, origin; each once) and
+  // the plugin files in them not tried yet, with the earlier file of the same name if one shadows it.
+  struct Candidate {
+    std::filesystem::path file;
+    std::string origin, shadowed_by;
+  };
+  struct Walk {
+    std::vector<std::pair<std::string, std::string>> dirs;
+    std::vector<Candidate> files;
+  };
+  Walk walk(const std::vector<std::pair<std::filesystem::path, std::string>>& extra) const;
+  // Learns the types of the walk's files that the cache does not know with dichflow-plugin-scanner, in another
+  // process, so that those the graph does not need are never mapped into this one (plugin_scanner.hpp).
+  void scan_unknown_out_of_process(const std::vector<std::pair<std::filesystem::path, std::string>>& extra);
   PluginTypesCache& cache();
   // What load_needed's lazy pass may have to undo before it falls back to the full load.
   struct Checkpoint {
@@ -70,6 +84,8 @@ class Registry {
   std::map<std::string, bool> loaded_files_;  // files tried (loaded, failed or shadowed)
   std::vector<std::string> tried_order_;      // the keys of loaded_files_ in the order tried, for rewind
   std::optional<PluginTypesCache> cache_;     // read on first use, so that the environment of that moment counts
+  // Files that crashed the plugin scanner (path as walked -> failure message): never opened in this process.
+  std::map<std::string, std::string> crashed_files_;
 };
 
 std::filesystem::path install_plugin_dir();  // next to the dichflow library, or the build tree's plugins/

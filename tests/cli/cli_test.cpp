@@ -188,14 +188,19 @@ TEST_F(Cli, BrokenPluginInPathIsReportedNeverSkippedSilently) {
 
 TEST_F(Cli, PluginTypesCacheIsWrittenUsedAndDisabled) {
   auto g = write("g.yaml", kGood);
-  for (int i = 0; i < 2; ++i) {  // cold (writes the cache), then warm (opens only 'testing')
+  // Cold (the plugin scanner learns the other plugins' types in its own process and the cache is written),
+  // then warm: both open only 'testing'.
+  for (int i = 0; i < 2; ++i) {
     auto r = run({"check", g, "--log-level", "debug"});
     EXPECT_EQ(r.rc, 0) << r.err;
     EXPECT_TRUE(fs::exists(cache_file));
-    if (i == 1) {
-      EXPECT_NE(r.err.find("plugins: loaded 1 that the graph needs"), std::string::npos) << r.err;
-    }
+    EXPECT_NE(r.err.find("plugins: loaded 1 that the graph needs"), std::string::npos) << r.err;
+    EXPECT_EQ(r.err.find("plugin scanner") == std::string::npos, i == 1) << "the scanner runs only for unknown files\n" << r.err;
   }
+  fs::remove_all(dir / "cache");
+  auto in_process = run({"check", g, "--log-level", "debug"}, {{"DICHFLOW_PLUGIN_SCANNER", "off"}});
+  EXPECT_EQ(in_process.rc, 0) << in_process.err;
+  EXPECT_EQ(in_process.err.find("plugins: loaded 1 that the graph needs"), std::string::npos) << "cold without the scanner: all\n" << in_process.err;
   std::ofstream(cache_file, std::ios::trunc) << "garbage\n";
   auto corrupt = run({"run", g});
   EXPECT_EQ(corrupt.rc, 0) << corrupt.err;

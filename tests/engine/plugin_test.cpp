@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <csignal>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -130,10 +131,14 @@ class PluginCache : public ::testing::Test {
     saved_cache_dir = std::getenv("DICHFLOW_CACHE_DIR") ? std::getenv("DICHFLOW_CACHE_DIR") : "";
     ::setenv("DICHFLOW_CACHE_DIR", cache_dir.c_str(), 1);
     ::unsetenv("DICHFLOW_PLUGIN_CACHE");
+    // These tests are about the cache, so they count what is opened in this process: without the plugin
+    // scanner, a file the cache does not know is opened here. PluginScanner below runs with it.
+    ::setenv("DICHFLOW_PLUGIN_SCANNER", "off", 1);
   }
   void TearDown() override {
     ::setenv("DICHFLOW_CACHE_DIR", saved_cache_dir.c_str(), 1);
     ::unsetenv("DICHFLOW_PLUGIN_CACHE");
+    ::unsetenv("DICHFLOW_PLUGIN_SCANNER");
     std::error_code ec;
     fs::remove_all(root, ec);
   }
@@ -154,8 +159,8 @@ class PluginCache : public ::testing::Test {
     ss << in.rdbuf();
     return ss.str();
   }
-  std::size_t all_plugins() {
-    auto e = engine();
+  std::size_t all_plugins(const std::vector<std::string>& more_dirs = {}) {
+    auto e = engine(more_dirs);
     e->load_search_path();
     return e->plugins().size();
   }
@@ -338,6 +343,99 @@ TEST_F(PluginCache, BrokenPluginIsTriedEveryTimeAndNeverCached) {
   }
   EXPECT_EQ(cache_text().find("abi_mismatch"), std::string::npos) << cache_text();
   EXPECT_NE(cache_text().find("\ttesting\t"), std::string::npos) << cache_text();
+}
+
+// The plugin scanner: the files the cache does not know are opened in a process of its own, so that a cold
+// cache no longer maps every plugin (and its libraries) into this one.
+class PluginScanner : public PluginCache {
+ protected:
+  void SetUp() override {
+    PluginCache::SetUp();
+    ::unsetenv("DICHFLOW_PLUGIN_SCANNER");  // the one next to the engine library, in the build tree
+  }
+  std::size_t cached_plugins() const {
+    const std::string text = cache_text();
+    std::size_t n = 0;
+    for (std::size_t at = text.find("\nplugin\t"); at != std::string::npos; at = text.find("\nplugin\t", at + 1)) ++n;
+    return n;
+  }
+  // What a cold load of `yaml` reports with the in-process loader (DICHFLOW_PLUGIN_SCANNER=off).
+  std::string in_process_failures(const std::vector<std::string>& dirs, const char* yaml) {
+    ::setenv("DICHFLOW_PLUGIN_SCANNER", "off", 1);
+    fs::remove_all(cache_dir);
+    auto e = engine(dirs);
+    e->load_string(yaml);
+    ::unsetenv("DICHFLOW_PLUGIN_SCANNER");
+    fs::remove_all(cache_dir);
+    return failures(*e);
+  }
+};
+
+TEST_F(PluginScanner, ColdCacheOpensOnlyThePluginsTheGraphNeeds) {
+  ASSERT_FALSE(fs::exists(cache_file));
+  {
+    auto e = engine();
+    e->load_string(kNeedsTesting);
+    ASSERT_EQ(e->plugins().size(), 1u) << "the others were scanned in another process";
+    EXPECT_TRUE(fs::equivalent(e->plugins()[0].file, copy)) << e->plugins()[0].file;
+  }
+  const std::size_t all = all_plugins();
+  ASSERT_GE(all, 2u);
+  EXPECT_EQ(cached_plugins(), all) << "the scanner's results are in the cache\n" << cache_text();
+  fs::remove_all(cache_dir);
+  auto none = engine();
+  none->load_string(kNeedsNoPlugin);
+  EXPECT_TRUE(none->plugins().empty());
+  EXPECT_EQ(cached_plugins(), all) << cache_text();
+  none->load_search_path();  // everything is still there for who asks
+  EXPECT_EQ(none->plugins().size(), all);
+}
+
+TEST_F(PluginScanner, MissingDisabledOrBrokenScannerLoadsInProcessAsBefore) {
+  const std::size_t all = all_plugins();
+  // A scanner that does not exist, is disabled, prints something else, or fails without a word.
+  for (const char* scanner : {"/nonexistent/dichflow-plugin-scanner", "off", "/bin/echo", "/bin/false"}) {
+    fs::remove_all(cache_dir);
+    ::setenv("DICHFLOW_PLUGIN_SCANNER", scanner, 1);
+    auto e = engine();
+    ASSERT_NO_THROW(e->load_string(kNeedsNoPlugin)) << scanner;
+    EXPECT_EQ(e->plugins().size(), all) << scanner;
+    EXPECT_EQ(cached_plugins(), all) << scanner;
+  }
+}
+
+TEST_F(PluginScanner, BrokenPluginIsReportedInTheInProcessLoadersWords) {
+  for (const char* kind : {"abi_mismatch", "undefined_symbol", "no_entry", "old_engine"}) {
+    const std::vector<std::string> dirs{kBroken + kind};
+    const std::string expected = in_process_failures(dirs, kNeedsTesting);
+    ASSERT_NE(expected.find(std::string("dichflow_") + kind + ".so: "), std::string::npos) << expected;
+    for (int i = 0; i < 2; ++i) {  // cold, then warm: never cached, so scanned and reported every time
+      auto e = engine(dirs);
+      e->load_string(kNeedsTesting);
+      EXPECT_EQ(failures(*e), expected) << kind;
+      EXPECT_EQ(e->plugins().size(), 1u) << kind;
+    }
+    EXPECT_EQ(cache_text().find(kind), std::string::npos) << cache_text();
+  }
+}
+
+TEST_F(PluginScanner, PluginThatCrashesWhileLoadingDoesNotCrashTheEngine) {
+  const std::vector<std::string> dirs{kBroken + "crash_on_load"};  // before the install directory
+  const std::string crash = "dichflow_crash_on_load.so: crashed while loading in the plugin scanner (signal " +
+                            std::to_string(SIGSEGV) + ", ";
+  auto e = engine(dirs);
+  ASSERT_NO_THROW(e->load_string(kNeedsTesting));
+  EXPECT_EQ(e->plugins().size(), 1u);
+  EXPECT_NE(failures(*e).find(crash), std::string::npos) << failures(*e);
+  EXPECT_NE(failures(*e).find("which last said: crash_on_load: crashing in a static initialiser; not loaded"),
+            std::string::npos) << failures(*e);
+  EXPECT_EQ(cached_plugins(), all_plugins()) << "the files after the crash were scanned by a new scanner\n" << cache_text();
+  // A type no plugin has makes every plugin load in this process, except the one that crashed the scanner.
+  auto typo = engine(dirs);
+  const std::string error = error_of(*typo, "stages:\n  c: {type: test.countr}\n");
+  EXPECT_NE(error.find("unknown stage type 'test.countr'"), std::string::npos) << error;
+  EXPECT_NE(failures(*typo).find(crash), std::string::npos) << failures(*typo);
+  EXPECT_EQ(typo->plugins().size(), all_plugins());
 }
 
 }  // namespace

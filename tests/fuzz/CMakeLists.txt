@@ -13,7 +13,7 @@ configure_file("${core}/include/dichflow/version.hpp.in" "${CMAKE_BINARY_DIR}/in
 add_executable(graph_loader_fuzz graph_loader_fuzz.cpp
   ${core}/src/diagnostics.cpp ${core}/src/graph_loader.cpp ${core}/src/resolve.cpp ${core}/src/registry.cpp
   ${core}/src/executor.cpp ${core}/src/engine.cpp ${core}/src/describe.cpp ${core}/src/log.cpp
-  ${core}/src/plugin_cache.cpp)
+  ${core}/src/plugin_cache.cpp ${core}/src/plugin_scanner.cpp)
 target_include_directories(graph_loader_fuzz PRIVATE ${core}/include ${core}/src ${CMAKE_BINARY_DIR}/include)
 target_compile_options(graph_loader_fuzz PRIVATE -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined)
 target_link_options(graph_loader_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
