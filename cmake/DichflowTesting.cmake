@@ -23,9 +23,10 @@ function(dichflow_add_gtest name)
     set(ARG_TIMEOUT 120)
   endif()
   # Properties go through discovery (tests are only known when they run), so RUN_SERIAL must be given here:
-  # set_tests_properties on ${name}_TESTS would see an empty list. Several labels are joined with an escaped
-  # separator so that they stay one property value.
-  string(REPLACE ";" "\\;" labels "${ARG_LABELS}")
+  # set_tests_properties on ${name}_TESTS would see an empty list. Discovery also drops the separators of a
+  # list-valued property (CMake 3.25), so several labels become one label joined by commas: `ctest -L engine`
+  # and `ctest -L record` both match the label "record,engine" (-L is a regular expression search).
+  string(REPLACE ";" "," labels "${ARG_LABELS}")
   set(props TIMEOUT ${ARG_TIMEOUT} LABELS "${labels}")
   if(ARG_RUN_SERIAL)
     list(APPEND props RUN_SERIAL TRUE)
