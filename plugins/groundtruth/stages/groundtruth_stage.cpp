@@ -102,12 +102,15 @@ std::vector<int> read_keys(const std::string& file) {
 }
 
 gt::FrameSource frames_of(const std::shared_ptr<rec::Reader>& r, double zoom) {
-  if (zoom == 1.0) return {r->size(), [r](std::size_t i) { return r->frame(i); }};
-  return {r->size(), [r, zoom](std::size_t i) {
+  auto number = [r](std::size_t i) { return static_cast<std::int64_t>(r->row(i).frame_number); };
+  if (zoom == 1.0) return {r->size(), [r](std::size_t i) { return r->frame(i); }, number};
+  return {r->size(),
+          [r, zoom](std::size_t i) {
             cv::Mat z;
             cv::resize(r->frame(i), z, cv::Size(), zoom, zoom, zoom > 1 ? cv::INTER_LINEAR : cv::INTER_AREA);
             return z;
-          }};
+          },
+          number};
 }
 
 class Tool : public dichflow::Stage {

@@ -37,7 +37,7 @@ cv::Mat texture() {
 }
 
 FrameSource panning_record(std::size_t count, int offset) {
-  return {count, [offset](std::size_t i) { return texture()(cv::Rect(40 + 4 * static_cast<int>(i) + offset, 0, 160, 120)).clone(); }};
+  return {count, [offset](std::size_t i) { return texture()(cv::Rect(40 + 4 * static_cast<int>(i) + offset, 0, 160, 120)).clone(); }, {}};
 }
 
 TEST(GroundTruthKeys, NormalisesTheUsualBackEnds) {
@@ -120,6 +120,24 @@ TEST(GroundTruthSession, ScriptedKeysProduceTheExpectedFile) {
   fs::remove(path);
 }
 
+// Records taken only while moving skip camera frames: a match names the frames' numbers, not their positions,
+// because the offline evaluation reads camera frame numbers.
+TEST(GroundTruthSession, MatchesNameCameraFrameNumbers) {
+  FrameSource teach = panning_record(12, 0), repeat = panning_record(20, 3);
+  teach.number = [](std::size_t i) { return static_cast<std::int64_t>(40 + 2 * i); };  // started late, every other frame
+  repeat.number = [](std::size_t i) { return static_cast<std::int64_t>(7 + i); };
+  std::vector<Match> got;
+  SessionOptions options;
+  options.tau = 5;
+  Session session(teach, repeat, options, [&](const Match& m) { got.push_back(m); });
+  for (int code : {65362, 65362, 13, 65362, 13}) session.handle(normalise_key(code));  // (0, 2), then (5, 3)
+  ASSERT_EQ(got.size(), 2u);
+  EXPECT_EQ(got[0].teach_frame, 40);
+  EXPECT_EQ(got[0].repeat_frame, 9);
+  EXPECT_EQ(got[1].teach_frame, 50);
+  EXPECT_EQ(got[1].repeat_frame, 10);
+}
+
 TEST(GroundTruthSession, AlignedOverlayGivesTheShiftOfTheContent) {
   // Repeat frame i shows the teach frame i's content moved 7 px to the right.
   const FrameSource teach = panning_record(10, 0);
@@ -127,7 +145,7 @@ TEST(GroundTruthSession, AlignedOverlayGivesTheShiftOfTheContent) {
                              cv::Mat m(120, 160, CV_8UC3, cv::Scalar::all(0));
                              texture()(cv::Rect(40 + 4 * static_cast<int>(i), 0, 153, 120)).copyTo(m(cv::Rect(7, 0, 153, 120)));
                              return m;
-                           }};
+                           }, {}};
   SessionOptions options;
   options.legend = false;
   Session session(teach, repeat, options, nullptr);
@@ -193,14 +211,14 @@ TEST(GroundTruthSession, ClampsAndFinishes) {
 }
 
 TEST(GroundTruthSession, GreyFramesAndBadSources) {
-  const FrameSource grey{3, [](std::size_t) { return cv::Mat(48, 64, CV_8UC1, cv::Scalar(100)); }};
+  const FrameSource grey{3, [](std::size_t) { return cv::Mat(48, 64, CV_8UC1, cv::Scalar(100)); }, {}};
   Session session(grey, grey, SessionOptions{}, nullptr);
   EXPECT_EQ(session.compose().type(), CV_8UC3);
-  EXPECT_THROW(Session(grey, FrameSource{0, grey.frame}, SessionOptions{}, nullptr), GroundTruthError);
+  EXPECT_THROW(Session(grey, FrameSource{0, grey.frame, {}}, SessionOptions{}, nullptr), GroundTruthError);
   SessionOptions zero_tau;
   zero_tau.tau = 0;
   EXPECT_THROW(Session(grey, grey, zero_tau, nullptr), GroundTruthError);
-  const FrameSource other_size{3, [](std::size_t) { return cv::Mat(48, 32, CV_8UC1, cv::Scalar(1)); }};
+  const FrameSource other_size{3, [](std::size_t) { return cv::Mat(48, 32, CV_8UC1, cv::Scalar(1)); }, {}};
   Session mismatched(grey, other_size, SessionOptions{}, nullptr);
   EXPECT_THROW(mismatched.compose(), GroundTruthError);
 }

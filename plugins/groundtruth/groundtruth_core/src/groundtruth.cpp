@@ -101,8 +101,9 @@ Match Session::current_match() const {
   // -slide_ from the teach content when the repeat image is the one slid, +slide_ otherwise.
   const std::size_t teach = options_.anchor_is_teach ? anchor_ : other_;
   const std::size_t repeat = options_.anchor_is_teach ? other_ : anchor_;
-  m.teach_frame = static_cast<std::int64_t>(teach);
-  m.repeat_frame = static_cast<std::int64_t>(repeat);
+  auto number = [](const FrameSource& src, std::size_t i) { return src.number ? src.number(i) : static_cast<std::int64_t>(i); };
+  m.teach_frame = number(teach_, teach);
+  m.repeat_frame = number(repeat_, repeat);
   m.shift_px = options_.anchor_is_teach ? -slide_ : slide_;
   m.image_width = width_;
   return m;

@@ -9,8 +9,8 @@
 namespace dichflow::msgs {
 
 struct GroundTruthMatch {
-  std::int64_t teach_frame = 0;   // 0-based index in the teach record
-  std::int64_t repeat_frame = 0;  // 0-based index in the repeat record
+  std::int64_t teach_frame = 0;   // camera frame number in the teach record (its frames.csv frame_number)
+  std::int64_t repeat_frame = 0;  // camera frame number in the repeat record
   int shift_px = 0;               // + = repeat content lies to the right of the teach content, camera px
   int image_width = 0;            // width shift_px refers to
 };

@@ -26,9 +26,13 @@ public:
 struct FrameSource {
   std::size_t size = 0;
   std::function<cv::Mat(std::size_t)> frame;
+  // The camera frame number of position i (a record's frames.csv frame_number); empty = the position itself.
+  // Records made with only_while_moving skip frames, so the two differ, and the offline evaluation reads frame
+  // numbers.
+  std::function<std::int64_t(std::size_t)> number;
 };
 
-// One match. Frames are 0-based record indices (positions in the record, not camera frame numbers).
+// One match. Frames are camera frame numbers (FrameSource::number of the chosen positions).
 // shift_px, in camera pixels of an image image_width wide: the horizontal offset of the repeat image's content
 // relative to the teach image's, positive when the repeat content lies to the RIGHT (the repeat view is
 // turned left of the teach view). Rescale to another width w with shift_px * w / image_width.
