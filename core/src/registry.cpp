@@ -267,6 +267,9 @@ void Registry::scan_unknown_out_of_process(const std::vector<std::pair<fs::path,
 }
 
 void Registry::load_search_path(const std::vector<std::pair<fs::path, std::string>>& extra) {
+  // Files the cache does not know go through the scanner first, also here where everything is opened anyway:
+  // one that crashes at load is then reported instead of taking `dichflow plugins` or `inspect` down with it.
+  if (cache().enabled()) scan_unknown_out_of_process(extra);
   scan(extra, [](const std::optional<FileStamp>&) { return true; });
   cache().save();
 }

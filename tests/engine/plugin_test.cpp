@@ -438,4 +438,13 @@ TEST_F(PluginScanner, PluginThatCrashesWhileLoadingDoesNotCrashTheEngine) {
   EXPECT_EQ(typo->plugins().size(), all_plugins());
 }
 
+// `dichflow plugins` and `inspect` load everything: a crashing plugin is reported there too, not fatal.
+TEST_F(PluginScanner, FullLoadSurvivesAPluginThatCrashesWhileLoading) {
+  auto e = engine({kBroken + "crash_on_load"});
+  ASSERT_NO_THROW(e->load_search_path());
+  EXPECT_EQ(e->plugins().size(), all_plugins());
+  EXPECT_NE(failures(*e).find("dichflow_crash_on_load.so: crashed while loading in the plugin scanner"), std::string::npos)
+      << failures(*e);
+}
+
 }  // namespace
