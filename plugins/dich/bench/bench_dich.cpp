@@ -3,7 +3,8 @@
 //  (b) global search over a 1000-image teach record, 1 thread
 //  (c) TeachMemory bytes per J and warm-cache start-up for 1000 images
 //  (d) difference image time per 640x480 camera frame
-// Usage: dich_algo_bench [--only=abcd] [cache_dir]   (default cache: <tmp>/dich_bench_cache, removed at the end)
+// Usage: dich_algo_bench [--only=abcd] [--kernel=automatic|vnni512|avx2|float] [cache_dir]
+//   (default cache: <tmp>/dich_bench_cache, removed at the end; --kernel: the NCC kernel of (a) and (b))
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -73,12 +74,24 @@ void baseline_shift(const cv::Mat& teach, const cv::Mat& repeat, int w_c, std::v
 
 int main(int argc, char** argv) {
   std::string only = "abcd", cache_arg;
+  NccKernel kernel = NccKernel::automatic;
   for (int a = 1; a < argc; ++a) {
     const std::string s = argv[a];
-    if (s.rfind("--only=", 0) == 0)
+    if (s.rfind("--only=", 0) == 0) {
       only = s.substr(7);
-    else
+    } else if (s.rfind("--kernel=", 0) == 0) {
+      const std::string k = s.substr(9);
+      if (k == "automatic") kernel = NccKernel::automatic;
+      else if (k == "vnni512") kernel = NccKernel::vnni512;
+      else if (k == "avx2") kernel = NccKernel::avx2;
+      else if (k == "float") kernel = NccKernel::float_simd;
+      else {
+        std::fprintf(stderr, "dich_algo_bench: --kernel=%s: expected automatic, vnni512, avx2 or float\n", k.c_str());
+        return 2;
+      }
+    } else {
       cache_arg = s;
+    }
   }
   auto part = [&](char c) { return only.find(c) != std::string::npos; };
   const std::string cache_dir =
@@ -88,7 +101,8 @@ int main(int argc, char** argv) {
   std::printf("DICH benchmarks (other builds may be running on this 2-core machine; figures are wall time)\n");
 
   const DifferenceParams dp;  // Table 5.1: delta 0.1, tau 5, 256x192
-  const LocalizerParams lp;   // Table 5.1: alpha 12, beta 12, w_r 20, w_t 50, lambda 0.98, w_C 16
+  LocalizerParams lp;  // Table 5.1: alpha 12, beta 12, w_r 20, w_t 50, lambda 0.98, w_C 16
+  lp.similarity.kernel = kernel;
   const SyntheticScene scene(640, 480, 10600, 2024);
 
   // (d) difference images per camera frame
