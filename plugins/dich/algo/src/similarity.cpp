@@ -182,34 +182,54 @@ void cross_terms_vnni512(const std::uint8_t* bytes, size_t bs, int u, int v, int
 
 // AVX2: maddubs (u8 x s8 -> pairs summed in int16) then madd with ones (-> int32). Exact because teach and
 // template values are <= 127: a pair sum is at most 2 * 127 * 127 = 32258 < 32767.
-__attribute__((target("avx2"), always_inline)) inline void avx2_add_word(__m256i (&a)[2][2], const std::uint32_t* base,
-                                                                     size_t qs, std::uint32_t word, int row, int q,
-                                                                     __m256i ones) {
+// int16 partial sums: maddubs adds the two u8 x s8 products of each pair into int16 lanes. Up to `group` words
+// are summed in int16 before one madd widens them to int32, exact while group * 2 * max_teach * max_template
+// <= 32767 (no saturation, no wrap); with typical J values (tens) that is a dozen words, which saves a madd and
+// an add per word. group = 1 is the general case.
+__attribute__((target("avx2"), always_inline)) inline void avx2_add_word(__m256i (&p)[2][2], const std::uint32_t* base,
+                                                                     size_t qs, std::uint32_t word, int row, int q) {
   const __m256i w = _mm256_set1_epi32(static_cast<int>(word));
   const std::uint32_t* b = base + static_cast<size_t>(row) * qs + 4 * q;
   for (int d = 0; d < 2; ++d)
     for (int h = 0; h < 2; ++h) {
       const __m256i x = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(b + d * qs + h * 8));
-      a[d][h] = _mm256_add_epi32(a[d][h], _mm256_madd_epi16(_mm256_maddubs_epi16(x, w), ones));
+      p[d][h] = _mm256_add_epi16(p[d][h], _mm256_maddubs_epi16(x, w));
+    }
+}
+
+__attribute__((target("avx2"), always_inline)) inline void avx2_widen(__m256i (&a)[2][2], __m256i (&p)[2][2],
+                                                                  __m256i ones) {
+  for (int d = 0; d < 2; ++d)
+    for (int h = 0; h < 2; ++h) {
+      a[d][h] = _mm256_add_epi32(a[d][h], _mm256_madd_epi16(p[d][h], ones));
+      p[d][h] = _mm256_setzero_si256();
     }
 }
 
 __attribute__((target("avx2")))
-void cross_terms_avx2(const TeachRows& t, int u, int v, int nd, int n16, const TemplateRuns& tr,
+void cross_terms_avx2(const TeachRows& t, int u, int v, int nd, int n16, const TemplateRuns& tr, int group,
                       std::int32_t* __restrict out) {
   const size_t qs = t.qs;
   const size_t ow = static_cast<size_t>(n16) * 16;
   const __m256i ones = _mm256_set1_epi16(1);
   for (int dy0 = 0; dy0 < nd; dy0 += 2) {
     for (int ch = 0; ch < n16; ++ch) {
-      __m256i a[2][2];
-      for (auto& x : a) x[0] = x[1] = _mm256_setzero_si256();
+      __m256i a[2][2], p[2][2];
+      for (int d = 0; d < 2; ++d) a[d][0] = a[d][1] = p[d][0] = p[d][1] = _mm256_setzero_si256();
       const std::uint32_t* base = t.quad + static_cast<size_t>(u + dy0) * qs + v + ch * 16;
+      int pending = 0;
       for (int K = 1; K <= 4; ++K)
         for (size_t k = 0; k < tr.count[K - 1]; ++k) {
           const QuadRun& run = tr.run[K - 1][k];
-          for (int i = 0; i < K; ++i) avx2_add_word(a, base, qs, run.value[i], run.row + i, run.quad, ones);
+          for (int i = 0; i < K; ++i) {
+            avx2_add_word(p, base, qs, run.value[i], run.row + i, run.quad);
+            if (++pending == group) {
+              avx2_widen(a, p, ones);
+              pending = 0;
+            }
+          }
         }
+      avx2_widen(a, p, ones);
       for (int d = 0; d < 2; ++d) {
         std::int32_t* o = out + static_cast<size_t>(dy0 + d) * ow + ch * 16;
         _mm256_storeu_si256(reinterpret_cast<__m256i*>(o), a[d][0]);
@@ -283,6 +303,12 @@ void for_each_ncc(const TeachFeatures& t, const RepeatFeatures::Template& tp, co
   }
 }
 
+// Words the AVX2 kernel may sum in int16 before widening (see avx2_add_word).
+inline int int16_group(int max_teach, int max_template) {
+  const int pair = 2 * max_teach * max_template;
+  return pair == 0 ? 1 << 20 : std::max(1, 32767 / pair);
+}
+
 // int8 path: int32 cross terms in iacc (rows of 2*n_chunks*16 offsets); false when it does not apply.
 bool compute_cross_int(const TeachFeatures& t, const RepeatFeatures& rf, size_t k, Kernel ks, NccKernel kernel,
                        std::vector<std::int32_t>& iacc) {
@@ -301,7 +327,8 @@ bool compute_cross_int(const TeachFeatures& t, const RepeatFeatures& rf, size_t 
     if (kernel == NccKernel::vnni512 && !t.bytes_.empty())
       cross_terms_vnni512(t.bytes_.data(), t.bytes_stride_, tp.roi.row, tp.roi.col, ks.nd, n16, tr, iacc.data());
     else if (!t.quad_.empty())
-      cross_terms_avx2(TeachRows{t.quad_.data(), t.quad_stride_}, tp.roi.row, tp.roi.col, ks.nd, n16, tr, iacc.data());
+      cross_terms_avx2(TeachRows{t.quad_.data(), t.quad_stride_}, tp.roi.row, tp.roi.col, ks.nd, n16, tr,
+                       int16_group(t.max_value_, tp.max_value), iacc.data());
     else
       return false;  // features built for VNNI, AVX2 requested: the float kernel (if its rows exist) takes over
   }
@@ -353,6 +380,7 @@ RepeatFeatures make_repeat_features(const cv::Mat& J, const AroiParams& params) 
       const std::uint8_t* p = J.ptr<std::uint8_t>(a.row + r) + a.col;
       for (int c = 0; c < l; ++c) {
         if (p[c] > 127) tp.small = false;
+        tp.max_value = std::max(tp.max_value, p[c]);
         dense[static_cast<size_t>(c / 4) * l + r] |= static_cast<std::uint32_t>(p[c]) << (8 * (c % 4));
       }
     }
@@ -412,6 +440,7 @@ void TeachFeatures::rebuild(const cv::Mat& J, int l, int beta, NccKernel kernel)
   double jmax = 0;
   cv::minMaxLoc(J, nullptr, &jmax);
   small_ = jmax <= 127;
+  max_value_ = static_cast<int>(jmax);
   const NccKernel use = small_ ? resolve_kernel(kernel) : NccKernel::float_simd;
 
   // Non-zero mask, with spare all-zero rows for the kernels' last passes (see below).

@@ -45,6 +45,7 @@ struct RepeatFeatures {
     std::uint32_t first_run[4] = {};  ///< per run length K = 1..4: index into runs[K-1] of this template's runs
     std::uint32_t run_count[4] = {};
     bool small = true;            ///< every value <= 127 (the int8 kernels may be used)
+    std::uint8_t max_value = 0;   ///< largest value of the template
   };
   int rows = 0, cols = 0;  ///< size of J'
   std::vector<Template> templates;
@@ -95,6 +96,7 @@ class TeachFeatures {
   // one 32-bit lane feeds four template columns; built only when every value of J is <= 127 and the AVX2
   // kernel is to be used.
   bool small_ = false;
+  int max_value_ = 0;  // largest value of J
   size_t quad_stride_ = 0;
   std::vector<std::uint32_t> quad_;  // for the AVX2 kernel
   // For the VNNI kernel: the padded bytes themselves (it expands them to quads in registers, so the teach image
