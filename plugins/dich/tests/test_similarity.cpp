@@ -125,7 +125,7 @@ TEST(Similarity, IntegerKernelsEqualFloatReference) {
     const RepeatFeatures rf = make_repeat_features(repeat, ap);
     ASSERT_FALSE(rf.templates.empty());
     EXPECT_EQ(tf.small_, c.maxv <= 127);
-    EXPECT_TRUE(tf_float.quad_.empty());
+    EXPECT_TRUE(tf_float.bytes_.empty());
     EXPECT_EQ(tf.padded_.empty(), tf.small_ && resolve_kernel(NccKernel::automatic) != NccKernel::float_simd);
     const int nd = 2 * c.beta + 1;
     std::vector<float> ref(nd * nd), got(nd * nd);

@@ -97,12 +97,6 @@ constexpr int kMaxRowsPerPass = 5;  // buffers and spare rows are sized for the 
 // Offset rows per pass: 5 when it divides 2*beta+1 (Table 5.1: 25 rows, no wasted row), else 4.
 inline int rows_per_pass(int nd) { return nd % 5 == 0 ? 5 : 4; }
 
-// The teach image's quad rows. (Skipping template rows whose DY teach rows are empty across the neighbourhood,
-// as the float kernel does, made these kernels slower: such groups are rare and the test costs a branch.)
-struct TeachRows {
-  const std::uint32_t* quad;
-  size_t qs;
-};
 using QuadRun = RepeatFeatures::QuadRun;
 
 // The runs of one template, by length.
@@ -186,14 +180,16 @@ void cross_terms_vnni512(const std::uint8_t* bytes, size_t bs, int u, int v, int
 // are summed in int16 before one madd widens them to int32, exact while group * 2 * max_teach * max_template
 // <= 32767 (no saturation, no wrap); with typical J values (tens) that is a dozen words, which saves a madd and
 // an add per word. group = 1 is the general case.
-__attribute__((target("avx2"), always_inline)) inline void avx2_add_word(__m256i (&p)[2][2], const std::uint32_t* base,
-                                                                     size_t qs, std::uint32_t word, int row, int q) {
+__attribute__((target("avx2"), always_inline)) inline void avx2_add_word(__m256i (&p)[2][2], const std::uint8_t* base,
+                                                                     size_t bs, std::uint32_t word, int row, int q,
+                                                                     __m256i lanes) {
   const __m256i w = _mm256_set1_epi32(static_cast<int>(word));
-  const std::uint32_t* b = base + static_cast<size_t>(row) * qs + 4 * q;
+  const std::uint8_t* b = base + static_cast<size_t>(row) * bs + 4 * q;
   for (int d = 0; d < 2; ++d)
     for (int h = 0; h < 2; ++h) {
-      const __m256i x = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(b + d * qs + h * 8));
-      p[d][h] = _mm256_add_epi16(p[d][h], _mm256_maddubs_epi16(x, w));
+      // 16 bytes in both 128-bit halves; lane i of 8 gets bytes i ... i+3.
+      const __m256i raw = _mm256_broadcastsi128_si256(_mm_loadu_si128(reinterpret_cast<const __m128i*>(b + d * bs + h * 8)));
+      p[d][h] = _mm256_add_epi16(p[d][h], _mm256_maddubs_epi16(_mm256_shuffle_epi8(raw, lanes), w));
     }
 }
 
@@ -207,22 +203,25 @@ __attribute__((target("avx2"), always_inline)) inline void avx2_widen(__m256i (&
 }
 
 __attribute__((target("avx2")))
-void cross_terms_avx2(const TeachRows& t, int u, int v, int nd, int n16, const TemplateRuns& tr, int group,
-                      std::int32_t* __restrict out) {
-  const size_t qs = t.qs;
+void cross_terms_avx2(const std::uint8_t* bytes, size_t bs, int u, int v, int nd, int n16, const TemplateRuns& tr,
+                      int group, std::int32_t* __restrict out) {
   const size_t ow = static_cast<size_t>(n16) * 16;
   const __m256i ones = _mm256_set1_epi16(1);
+  alignas(32) std::uint8_t idx[32];
+  for (int i = 0; i < 8; ++i)
+    for (int j = 0; j < 4; ++j) idx[4 * i + j] = static_cast<std::uint8_t>((i % 4) + j + (i >= 4 ? 4 : 0));
+  const __m256i lanes = _mm256_load_si256(reinterpret_cast<const __m256i*>(idx));
   for (int dy0 = 0; dy0 < nd; dy0 += 2) {
     for (int ch = 0; ch < n16; ++ch) {
       __m256i a[2][2], p[2][2];
       for (int d = 0; d < 2; ++d) a[d][0] = a[d][1] = p[d][0] = p[d][1] = _mm256_setzero_si256();
-      const std::uint32_t* base = t.quad + static_cast<size_t>(u + dy0) * qs + v + ch * 16;
+      const std::uint8_t* base = bytes + static_cast<size_t>(u + dy0) * bs + v + ch * 16;
       int pending = 0;
       for (int K = 1; K <= 4; ++K)
         for (size_t k = 0; k < tr.count[K - 1]; ++k) {
           const QuadRun& run = tr.run[K - 1][k];
           for (int i = 0; i < K; ++i) {
-            avx2_add_word(p, base, qs, run.value[i], run.row + i, run.quad);
+            avx2_add_word(p, base, bs, run.value[i], run.row + i, run.quad, lanes);
             if (++pending == group) {
               avx2_widen(a, p, ones);
               pending = 0;
@@ -313,7 +312,7 @@ inline int int16_group(int max_teach, int max_template) {
 bool compute_cross_int(const TeachFeatures& t, const RepeatFeatures& rf, size_t k, Kernel ks, NccKernel kernel,
                        std::vector<std::int32_t>& iacc) {
   const auto& tp = rf.templates[k];
-  if (kernel == NccKernel::float_simd || !t.small_ || !tp.small || (t.quad_.empty() && t.bytes_.empty())) return false;
+  if (kernel == NccKernel::float_simd || !t.small_ || !tp.small || t.bytes_.empty()) return false;
   {
     // Rows rounded up to whole passes; the padding rows are computed (from the spare rows) and dropped.
     const int n16 = 2 * ks.n_chunks;
@@ -324,13 +323,11 @@ bool compute_cross_int(const TeachFeatures& t, const RepeatFeatures& rf, size_t 
       tr.run[K] = rf.runs[K].data() + tp.first_run[K];
       tr.count[K] = tp.run_count[K];
     }
-    if (kernel == NccKernel::vnni512 && !t.bytes_.empty())
+    if (kernel == NccKernel::vnni512)
       cross_terms_vnni512(t.bytes_.data(), t.bytes_stride_, tp.roi.row, tp.roi.col, ks.nd, n16, tr, iacc.data());
-    else if (!t.quad_.empty())
-      cross_terms_avx2(TeachRows{t.quad_.data(), t.quad_stride_}, tp.roi.row, tp.roi.col, ks.nd, n16, tr,
-                       int16_group(t.max_value_, tp.max_value), iacc.data());
     else
-      return false;  // features built for VNNI, AVX2 requested: the float kernel (if its rows exist) takes over
+      cross_terms_avx2(t.bytes_.data(), t.bytes_stride_, tp.roi.row, tp.roi.col, ks.nd, n16, tr,
+                       int16_group(t.max_value_, tp.max_value), iacc.data());
   }
   return true;
 }
@@ -451,15 +448,9 @@ void TeachFeatures::rebuild(const cv::Mat& J, int l, int beta, NccKernel kernel)
     std::uint64_t* m = row_mask_.data() + static_cast<size_t>(r) * mask_words_;
     for (int c = 0; c < pcol; ++c) m[c >> 6] |= static_cast<std::uint64_t>(p[c] != 0) << (c & 63);
   }
-  quad_.clear();
   bytes_.clear();
   padded_.clear();
-  if (use == NccKernel::vnni512) {
-    // Reads of 64 bytes from column v + 16 ch + 4q of up to kMaxRowsPerPass - 1 rows past the end stay inside.
-    bytes_stride_ = static_cast<size_t>(pcol) + static_cast<size_t>(ks.n_chunks) * 2 * 16 + 64;
-    bytes_.assign(static_cast<size_t>(prow + kMaxRowsPerPass) * bytes_stride_, 0);
-    for (int r = 0; r < prow; ++r) std::memcpy(bytes_.data() + static_cast<size_t>(r) * bytes_stride_, pad.ptr(r), pcol);
-  } else if (use == NccKernel::float_simd) {
+  if (use == NccKernel::float_simd) {
     // Slack so the float kernel may read n_chunks*kLanes floats from any neighbourhood start without bounds checks.
     stride_ = static_cast<size_t>(pcol) + static_cast<size_t>(ks.n_chunks) * kLanes;
     padded_.assign(static_cast<size_t>(prow + 1) * stride_, 0.0f);  // +1 spare row: see cross_terms
@@ -469,18 +460,11 @@ void TeachFeatures::rebuild(const cv::Mat& J, int l, int beta, NccKernel kernel)
       for (int c = 0; c < pcol; ++c) o[c] = p[c];
     }
   } else {
-    // Width: every read of the kernels (column v + dx + 4q + 3 < pcol + 2*16*n_chunks + 4) stays inside.
-    quad_stride_ = static_cast<size_t>(pcol) + static_cast<size_t>(ks.n_chunks) * 2 * 16 + 8;
-    // Rows: the last pass of up to kMaxRowsPerPass offset rows may read kMaxRowsPerPass - 1 rows past the end.
-    quad_.assign(static_cast<size_t>(prow + kMaxRowsPerPass) * quad_stride_, 0u);
-    for (int r = 0; r < prow; ++r) {
-      const std::uint8_t* p = pad.ptr<std::uint8_t>(r);
-      std::uint32_t* o = quad_.data() + static_cast<size_t>(r) * quad_stride_;
-      for (int c = 0; c < pcol; ++c)
-        o[c] = static_cast<std::uint32_t>(p[c]) | (c + 1 < pcol ? static_cast<std::uint32_t>(p[c + 1]) << 8 : 0u) |
-               (c + 2 < pcol ? static_cast<std::uint32_t>(p[c + 2]) << 16 : 0u) |
-               (c + 3 < pcol ? static_cast<std::uint32_t>(p[c + 3]) << 24 : 0u);
-    }
+    // The int8 kernels read 64 (VNNI) or 16 (AVX2) bytes from column v + 16 ch + 4q, and their last pass up to
+    // kMaxRowsPerPass - 1 rows past the end: all inside.
+    bytes_stride_ = static_cast<size_t>(pcol) + static_cast<size_t>(ks.n_chunks) * 2 * 16 + 64;
+    bytes_.assign(static_cast<size_t>(prow + kMaxRowsPerPass) * bytes_stride_, 0);
+    for (int r = 0; r < prow; ++r) std::memcpy(bytes_.data() + static_cast<size_t>(r) * bytes_stride_, pad.ptr(r), pcol);
   }
   // Window sums and inverse norms (Eq. B.10-B.17) by separable sliding sums, exact in integers: per row the sums
   // of l consecutive values and squares, then l consecutive rows of those.
@@ -541,8 +525,7 @@ void TeachFeatures::rebuild(const cv::Mat& J, int l, int beta, NccKernel kernel)
 
 size_t TeachFeatures::bytes() const {
   return padded_.size() * sizeof(float) + row_mask_.size() * sizeof(std::uint64_t) +
-         (window_sum_.size() + window_inv_.size()) * sizeof(float) + quad_.size() * sizeof(std::uint32_t) +
-         bytes_.size();
+         (window_sum_.size() + window_inv_.size()) * sizeof(float) + bytes_.size();
 }
 
 NccKernel resolve_kernel(NccKernel requested) {

@@ -88,19 +88,15 @@ class TeachFeatures {
   size_t stride_ = 0;                  // floats per padded row (with slack for full-width SIMD reads)
   size_t mask_words_ = 0;              // 64-bit words per row_mask_ row
   size_t window_stride_ = 0;           // entries per window-stat row
-  std::vector<float> padded_;          // (rows + 2 beta + 1) x stride_; empty when the int8 quads are used
+  std::vector<float> padded_;          // (rows + 2 beta + 1) x stride_; only for the float kernel
   std::vector<std::uint64_t> row_mask_;  // bit c of row R: padded pixel (R, c) is non-zero (spare zero rows)
   std::vector<float> window_sum_;      // (rows + 2 beta - l + 1) x window_stride_
   std::vector<float> window_inv_;      // 1 / ||I - mean I|| per window, 0 when flat
-  // int8 kernels: quad_[R * quad_stride_ + x] holds padded bytes x ... x+3 of padded row R (little-endian), so
-  // one 32-bit lane feeds four template columns; built only when every value of J is <= 127 and the AVX2
-  // kernel is to be used.
-  bool small_ = false;
-  int max_value_ = 0;  // largest value of J
-  size_t quad_stride_ = 0;
-  std::vector<std::uint32_t> quad_;  // for the AVX2 kernel
-  // For the VNNI kernel: the padded bytes themselves (it expands them to quads in registers, so the teach image
-  // takes a quarter of the memory traffic and cache space).
+  bool small_ = false;                 // every value of J <= 127: the int8 kernels apply
+  int max_value_ = 0;                  // largest value of J
+  // For the int8 kernels: the padded bytes themselves, (rows + 2 beta + spare) x bytes_stride_. They expand
+  // them in registers to lanes of 4 consecutive bytes (one lane meets four template columns), so a teach image
+  // costs a quarter of the memory traffic and cache space of a stored expansion.
   size_t bytes_stride_ = 0;
   std::vector<std::uint8_t> bytes_;
 };
