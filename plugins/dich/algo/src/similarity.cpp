@@ -137,17 +137,28 @@ __attribute__((target("avx512f,avx512bw,avx512vnni,avx512vbmi"), always_inline))
   }
 }
 
+// Byte permutations that expand loaded teach bytes into lanes of 4 consecutive bytes. VNNI: lane i of the first
+// (second) 16 holds bytes i ... i+3 (16+i ... 16+i+3) of the 64 loaded. AVX2 (per 128-bit half, both holding
+// the same 16 bytes): lane i of 8 holds bytes i ... i+3.
+struct LaneTables {
+  alignas(64) std::uint8_t idx[2][64];
+  alignas(32) std::uint8_t avx2[32];
+  constexpr LaneTables() : idx{}, avx2{} {
+    for (int h = 0; h < 2; ++h)
+      for (int i = 0; i < 16; ++i)
+        for (int j = 0; j < 4; ++j) idx[h][4 * i + j] = static_cast<std::uint8_t>(16 * h + i + j);
+    for (int i = 0; i < 8; ++i)
+      for (int j = 0; j < 4; ++j) avx2[4 * i + j] = static_cast<std::uint8_t>(i + j);
+  }
+};
+constexpr LaneTables kLaneTables;
+
 template <int DY>
 __attribute__((target("avx512f,avx512bw,avx512vnni,avx512vbmi")))
 void cross_terms_vnni512_t(const std::uint8_t* bytes, size_t bs, int u, int v, int nd, int n16, const TemplateRuns& tr,
                            std::int32_t* __restrict out) {
   const size_t ow = static_cast<size_t>(n16) * 16;
-  // Lane i of the first (second) 16 holds bytes i ... i+3 (16+i ... 16+i+3) of the 64 loaded.
-  alignas(64) std::uint8_t idx[2][64];
-  for (int h = 0; h < 2; ++h)
-    for (int i = 0; i < 16; ++i)
-      for (int j = 0; j < 4; ++j) idx[h][4 * i + j] = static_cast<std::uint8_t>(16 * h + i + j);
-  const __m512i lanes0 = _mm512_load_si512(idx[0]), lanes1 = _mm512_load_si512(idx[1]);
+  const __m512i lanes0 = _mm512_load_si512(kLaneTables.idx[0]), lanes1 = _mm512_load_si512(kLaneTables.idx[1]);
   for (int dy0 = 0; dy0 < nd; dy0 += DY) {
     for (int ch = 0; ch < n16; ch += 2) {
       __m512i a[DY][2];
@@ -174,12 +185,10 @@ void cross_terms_vnni512(const std::uint8_t* bytes, size_t bs, int u, int v, int
     cross_terms_vnni512_t<4>(bytes, bs, u, v, nd, n16, tr, out);
 }
 
-// AVX2: maddubs (u8 x s8 -> pairs summed in int16) then madd with ones (-> int32). Exact because teach and
-// template values are <= 127: a pair sum is at most 2 * 127 * 127 = 32258 < 32767.
-// int16 partial sums: maddubs adds the two u8 x s8 products of each pair into int16 lanes. Up to `group` words
-// are summed in int16 before one madd widens them to int32, exact while group * 2 * max_teach * max_template
-// <= 32767 (no saturation, no wrap); with typical J values (tens) that is a dozen words, which saves a madd and
-// an add per word. group = 1 is the general case.
+// AVX2: maddubs (u8 x s8 -> pairs summed in int16), then madd with ones (-> int32). A pair sum is at most
+// 2 * 127 * 127 = 32258 < 32767, so one word is always exact. Up to `group` words are summed in int16 before one
+// madd widens them, exact while group * 2 * max_teach * max_template <= 32767 (no saturation, no wrap); with
+// typical J values (tens) that is a dozen words, which saves a madd and an add per word.
 __attribute__((target("avx2"), always_inline)) inline void avx2_add_word(__m256i (&p)[2][2], const std::uint8_t* base,
                                                                      size_t bs, std::uint32_t word, int row, int q,
                                                                      __m256i lanes) {
@@ -207,10 +216,7 @@ void cross_terms_avx2(const std::uint8_t* bytes, size_t bs, int u, int v, int nd
                       int group, std::int32_t* __restrict out) {
   const size_t ow = static_cast<size_t>(n16) * 16;
   const __m256i ones = _mm256_set1_epi16(1);
-  alignas(32) std::uint8_t idx[32];
-  for (int i = 0; i < 8; ++i)
-    for (int j = 0; j < 4; ++j) idx[4 * i + j] = static_cast<std::uint8_t>((i % 4) + j + (i >= 4 ? 4 : 0));
-  const __m256i lanes = _mm256_load_si256(reinterpret_cast<const __m256i*>(idx));
+  const __m256i lanes = _mm256_load_si256(reinterpret_cast<const __m256i*>(kLaneTables.avx2));
   for (int dy0 = 0; dy0 < nd; dy0 += 2) {
     for (int ch = 0; ch < n16; ++ch) {
       __m256i a[2][2], p[2][2];
@@ -366,13 +372,14 @@ RepeatFeatures make_repeat_features(const cv::Mat& J, const AroiParams& params) 
   const std::vector<Aroi> arois = select_arois(J, params);
   const int l = params.side();
   const double n = static_cast<double>(l) * l;
+  const int nq = (l + 3) / 4;
+  std::vector<std::uint32_t> dense;  // one template's words, [q * l + r]
   for (const Aroi& a : arois) {
     RepeatFeatures::Template tp;
     tp.roi = a;
     tp.first_row = static_cast<std::uint32_t>(rf.row_start.size());
     for (int K = 0; K < 4; ++K) tp.first_run[K] = static_cast<std::uint32_t>(rf.runs[K].size());
-    const int nq = (l + 3) / 4;
-    std::vector<std::uint32_t> dense(static_cast<size_t>(l) * nq, 0u);  // [q * l + r]
+    dense.assign(static_cast<size_t>(l) * nq, 0u);
     for (int r = 0; r < l; ++r) {
       const std::uint8_t* p = J.ptr<std::uint8_t>(a.row + r) + a.col;
       for (int c = 0; c < l; ++c) {
@@ -623,7 +630,7 @@ std::shared_ptr<const TeachFeatures> TeachFeatureCache::get(size_t i) {
     }
   }
   std::call_once(slot->once, [&] {
-    // Reuse the buffers of an evicted image: a fresh 0.7 MB costs ~170 page faults, more than building it.
+    // Reuse the buffers of an evicted image: a fresh 0.5 MB costs ~120 page faults, more than building it.
     std::unique_ptr<TeachFeatures> tf;
     {
       std::lock_guard<std::mutex> lock(pool_->mutex);

@@ -66,9 +66,9 @@ struct RepeatFeatures {
 RepeatFeatures make_repeat_features(const cv::Mat& J, const AroiParams& params);
 
 /// One teach J prepared for aROI matching with side l and padding beta: a zero-padded copy in the layout of
-/// the kernel it serves (int8 quads, or float rows for the float kernel and for J's with values > 127), a
-/// one-bit-per-pixel non-zero mask (for skipping empty rows), and for every l x l window of the padded image
-/// its sum and inverse norm (Eq. B.10-B.17). About 0.7 MB for 256x192, l = 25, beta = 12 (int8).
+/// the kernel it serves (bytes for the int8 kernels; float rows for the float kernel and for J's with values
+/// > 127), a one-bit-per-pixel non-zero mask (for skipping empty rows), and for every l x l window of the
+/// padded image its sum and inverse norm (Eq. B.10-B.17). About 0.49 MB for 256x192, l = 25, beta = 12 (int8).
 class TeachFeatures {
  public:
   /// `kernel`: the NCC kernel these features will be used with (automatic = the best one of this CPU). Features
