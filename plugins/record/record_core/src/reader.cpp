@@ -49,11 +49,12 @@ struct FileHandle {
   }
 };
 
-// Reads exactly `size` bytes at `offset`; false on a short read or an I/O error.
+// Reads exactly `size` bytes at `offset`; false on an I/O error (errno set) or when the file ends first (errno 0).
 bool read_at(int fd, unsigned char* out, std::size_t size, std::size_t offset) {
   while (size > 0) {
     const ssize_t n = ::pread(fd, out, size, static_cast<off_t>(offset));
     if (n < 0 && errno == EINTR) continue;
+    if (n == 0) errno = 0;
     if (n <= 0) return false;
     out += n;
     size -= static_cast<std::size_t>(n);
@@ -355,8 +356,9 @@ void Reader::frame(std::size_t index, cv::Mat& out) const {
     payload = packed.data();
   }
   if (!read_at(s.file.fd, payload, h.payload_size, e.payload_offset)) {
-    throw RecordError(ErrorKind::CorruptFrame, where + ": cannot read its " + std::to_string(h.payload_size) +
-                                                   " bytes from frames.bin (" + std::strerror(errno) + ")");
+    const std::string why = errno ? std::strerror(errno) : "the file ends before them: truncated since it was opened?";
+    throw RecordError(ErrorKind::CorruptFrame,
+                      where + ": cannot read its " + std::to_string(h.payload_size) + " bytes from frames.bin (" + why + ")");
   }
   if (s.options.verify_crc && crc32(payload, h.payload_size) != h.payload_crc) {
     throw RecordError(ErrorKind::CorruptFrame, where + " fails its CRC check (frames.bin damaged)");
