@@ -36,23 +36,6 @@ std::string engine_line() {
   return line + "\t\t0\t0";
 }
 
-std::vector<std::string> split(const std::string& s, char sep) {
-  std::vector<std::string> out;
-  std::size_t start = 0;
-  while (true) {
-    std::size_t end = s.find(sep, start);
-    out.push_back(s.substr(start, end - start));
-    if (end == std::string::npos) return out;
-    start = end + 1;
-  }
-}
-
-std::string join(const std::vector<std::string>& v, char sep) {
-  std::string out;
-  for (std::size_t i = 0; i < v.size(); ++i) out += (i ? std::string(1, sep) : std::string()) + v[i];
-  return out;
-}
-
 template <class T>
 bool parse_number(const std::string& s, T& out) {
   auto [p, ec] = std::from_chars(s.data(), s.data() + s.size(), out);
@@ -66,6 +49,26 @@ bool storable(const std::string& s, bool is_type) {
 }
 
 }  // namespace
+
+std::vector<std::string> split_fields(const std::string& s, char sep) {
+  std::vector<std::string> out;
+  std::size_t start = 0;
+  while (true) {
+    const std::size_t end = s.find(sep, start);
+    out.push_back(s.substr(start, end - start));
+    if (end == std::string::npos) return out;
+    start = end + 1;
+  }
+}
+
+std::string join_fields(const std::vector<std::string>& v, char sep) {
+  std::string out;
+  for (std::size_t i = 0; i < v.size(); ++i) {
+    if (i) out += sep;
+    out += v[i];
+  }
+  return out;
+}
 
 std::string engine_identity() { return engine_line(); }
 
@@ -120,7 +123,7 @@ void PluginTypesCache::read() {
   std::map<std::string, Section> sections;
   Section* section = nullptr;
   while (std::getline(in, line)) {
-    auto f = split(line, '\t');
+    auto f = split_fields(line, '\t');
     Entry e;
     if (f.size() == 6 && f[0] == "engine") {
       section = &sections[line];
@@ -135,8 +138,8 @@ void PluginTypesCache::read() {
     }
     e.stamp.path = f[3];
     e.plugin.name = f[4];
-    if (!f[5].empty()) e.plugin.stages = split(f[5], ',');
-    if (!f[6].empty()) e.plugin.resources = split(f[6], ',');
+    if (!f[5].empty()) e.plugin.stages = split_fields(f[5], ',');
+    if (!f[6].empty()) e.plugin.resources = split_fields(f[6], ',');
     (*section)[e.stamp.path] = std::move(e);
   }
   sections_ = std::move(sections);
@@ -176,7 +179,7 @@ void PluginTypesCache::save() {
   // Entries of files that are gone, and sections of engine libraries that were rebuilt or removed, would only
   // accumulate.
   for (auto s = sections_.begin(); s != sections_.end();) {
-    auto f = split(s->first, '\t');
+    auto f = split_fields(s->first, '\t');
     std::optional<FileStamp> lib = f.size() == 6 && !f[3].empty() ? stamp_of(f[3]) : std::nullopt;
     const bool live = s->first == engine_ || (lib && std::to_string(lib->size) == f[4] && std::to_string(lib->mtime_ns) == f[5]);
     if (!live) {
@@ -197,7 +200,7 @@ void PluginTypesCache::save() {
       out << engine << "\n";
       for (auto& [path, e] : section)
         out << "plugin\t" << e.stamp.size << "\t" << e.stamp.mtime_ns << "\t" << path << "\t" << e.plugin.name << "\t"
-            << join(e.plugin.stages, ',') << "\t" << join(e.plugin.resources, ',') << "\n";
+            << join_fields(e.plugin.stages, ',') << "\t" << join_fields(e.plugin.resources, ',') << "\n";
     }
     out.flush();
     if (!out) {

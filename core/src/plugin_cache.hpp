@@ -28,6 +28,10 @@ std::optional<FileStamp> stamp_of(const std::filesystem::path& file);  // nullop
 // valid for. The plugin scanner prints it too, so that results from another engine build are not trusted.
 std::string engine_identity();
 
+// The cache's and the scanner protocol's field lists: `s` cut at every `sep` (empty fields kept), and back.
+std::vector<std::string> split_fields(const std::string& s, char sep);
+std::string join_fields(const std::vector<std::string>& v, char sep);
+
 struct CachedPlugin {
   std::string name;
   std::vector<std::string> stages, resources;

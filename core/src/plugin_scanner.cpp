@@ -136,17 +136,6 @@ ChildOutput run_child(const fs::path& program, const std::vector<std::string>& a
   return r;
 }
 
-std::vector<std::string> split(const std::string& s, char sep) {
-  std::vector<std::string> out;
-  std::size_t start = 0;
-  while (true) {
-    const std::size_t end = s.find(sep, start);
-    out.push_back(s.substr(start, end - start));
-    if (end == std::string::npos) return out;
-    start = end + 1;
-  }
-}
-
 std::string last_line(std::string text) {
   while (!text.empty() && (text.back() == '\n' || text.back() == '\r')) text.pop_back();
   const std::size_t nl = text.rfind('\n');
@@ -202,7 +191,7 @@ ScanResults scan_out_of_process(const fs::path& scanner, const std::vector<std::
     const std::set<std::string> asked(pending.begin(), pending.end());
     std::string current;  // the file being loaded when the output stopped
     bool ended = false, garbage = false;
-    std::vector<std::string> lines = split(child.out, '\n');
+    std::vector<std::string> lines = split_fields(child.out, '\n');
     lines.pop_back();  // the text after the last newline: empty, or a line the scanner died writing
     if (lines.empty() || lines[0] != header) {
       log_debug("plugin scanner " + scanner.string() + ": unexpected first line '" + (lines.empty() ? "" : lines[0]) +
@@ -210,15 +199,15 @@ ScanResults scan_out_of_process(const fs::path& scanner, const std::vector<std::
       return results;
     }
     for (std::size_t i = 1; i < lines.size() && !garbage && !ended; ++i) {
-      auto f = split(lines[i], '\t');
+      auto f = split_fields(lines[i], '\t');
       if (f.size() == 1 && f[0] == "end" && current.empty()) {
         ended = true;
       } else if (f.size() == 2 && f[0] == "scanning" && current.empty() && asked.count(f[1])) {
         current = f[1];
       } else if (f.size() == 5 && f[0] == "ok" && f[1] == current && !f[2].empty()) {
         CachedPlugin p{f[2], {}, {}};
-        if (!f[3].empty()) p.stages = split(f[3], ',');
-        if (!f[4].empty()) p.resources = split(f[4], ',');
+        if (!f[3].empty()) p.stages = split_fields(f[3], ',');
+        if (!f[4].empty()) p.resources = split_fields(f[4], ',');
         loaded[current] = std::move(p);
         current.clear();
       } else if (f.size() == 3 && f[0] == "failed" && f[1] == current) {

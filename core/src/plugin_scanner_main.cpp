@@ -20,12 +20,6 @@ std::string one_line(std::string s) {
   return s;
 }
 
-std::string joined(const std::vector<std::string>& types) {
-  std::string out;
-  for (auto& t : types) out += (out.empty() ? "" : ",") + t;
-  return out;
-}
-
 // What a protocol line (and the cache) can carry unambiguously; anything else is left to the in-process loader.
 bool representable(const dichflow::PluginInfo& info) {
   if (info.name.empty() || info.name.find_first_of("\t\n\r") != std::string::npos) return false;
@@ -57,7 +51,7 @@ int main(int argc, char** argv) {
     try {
       const dichflow::PluginInfo info = registry.load_file(file, "plugin scanner");
       if (representable(info))
-        say("ok\t" + file + "\t" + info.name + "\t" + joined(info.stages) + "\t" + joined(info.resources));
+        say("ok\t" + file + "\t" + info.name + "\t" + dichflow::join_fields(info.stages, ',') + "\t" + dichflow::join_fields(info.resources, ','));
       else
         say("failed\t" + file + "\tits name or a type name contains a tab, comma or line break");
     } catch (const std::exception& e) {
