@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Offline repeat benchmark (docs/performance.md): makes a 1200-frame 640x480 simulated teach/repeat pair once
-# (out/bench/, Table 5.1 parameters), then times graphs/repeat_offline.yaml on it with /usr/bin/time:
+# (out/bench/, scripts/sim-pair.sh), then times graphs/repeat_offline.yaml on it with /usr/bin/time:
 # the first run after clearing the plugin types cache, warm runs, and a run with a cold teach cache.
 #   scripts/bench-offline.sh [build dir=build] [warm runs=3]
 set -euo pipefail
@@ -12,13 +12,7 @@ dichflow="$build_dir/bin/dichflow"
 bench="$here/out/bench"
 [ -x /usr/bin/time ] || { echo "bench-offline: needs /usr/bin/time (apt-get install time)" >&2; exit 1; }
 
-if [ ! -e "$bench/teach/record.yaml" ] || [ ! -e "$bench/repeat/record.yaml" ]; then
-  echo "== making the records in $bench (once)"
-  "$dichflow" run "$here/graphs/sim/teach.yaml" --set record="$bench/teach" --set overwrite=true \
-    --set route="1.5,0; 13.5,0" --log-level warn
-  "$dichflow" run "$here/graphs/sim/teach.yaml" --set record="$bench/repeat" --set overwrite=true \
-    --set route="1.5,0.15; 13.5,0.1" --set light=0.8 --set seed=5 --log-level warn
-fi
+bash "$here/scripts/sim-pair.sh" "$dichflow" "$bench"
 frames=$(($(wc -l < "$bench/repeat/frames.csv") - 1))
 # A private plugin types cache, so that the first run is really a first run and the user's cache is untouched.
 export DICHFLOW_CACHE_DIR="$bench/plugin-cache"
