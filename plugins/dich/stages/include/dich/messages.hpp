@@ -78,6 +78,11 @@ struct dichflow::MessageTraits<dich::msg::Pairing> {
     f("confidence", r.confidence);
     f("status", dich::to_string(r.status));
     f("lost", r.lost);
+    // The immediate RANSAC fit (m_h, b_h of Eq. 3.12-3.13) before smoothing, and its support.
+    f("fit_ok", r.fit_ok);
+    f("m_fit", r.m_fit);
+    f("b_fit", r.b_fit);
+    f("inlier_columns", r.inlier_columns);
   }
 };
 template <>
