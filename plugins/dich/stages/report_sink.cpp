@@ -230,14 +230,10 @@ ReportSummary ReportSink::summarize() const {
     if (!r.has_gt) continue;
     ++m.with_truth;
     if (!r.localized) continue;  // counted as wrong: no pairing
-    if (r.gt_range) {
-      if (r.teach_last >= r.gt_first && r.teach_first <= r.gt_last) ++m.pairing_correct;
-    } else {
-      const double e = r.teach_index - r.gt_index;
-      pair_abs += std::abs(e);
-      ++m.pairing_evaluated;
-      if (std::abs(e) <= pair_tol_) ++m.pairing_correct;
-    }
+    pair_abs += std::abs(r.pairing_error);
+    ++m.pairing_evaluated;
+    // A range is the set of right answers: correct when the paired J's frames overlap it (no tolerance).
+    if (r.gt_range ? r.pairing_error == 0.0 : std::abs(r.pairing_error) <= pair_tol_) ++m.pairing_correct;
     if (r.has_shift && !std::isnan(r.gt_shift)) {
       const double e = r.shift - r.gt_shift;
       shift_abs += std::abs(e);
@@ -265,9 +261,18 @@ void ReportSink::attach_truth() {
     row.gt_last = gt->teach_last;
     row.gt_index = teach_index_of_frame(0.5 * (gt->teach_first + gt->teach_last));
     if (gt->shift) row.gt_shift = *gt->shift;
-    ev << row.j << ',' << (row.localized ? row.teach_index : NAN) << ',' << row.gt_index << ','
-       << (row.localized ? row.teach_index - row.gt_index : NAN) << ',' << row.shift << ',' << row.gt_shift << ','
-       << row.shift - row.gt_shift << '\n';
+    if (row.localized) {
+      if (!row.gt_range) {
+        row.pairing_error = row.teach_index - row.gt_index;
+      } else if (row.teach_last >= row.gt_first && row.teach_first <= row.gt_last) {
+        row.pairing_error = 0.0;  // the paired J's frames overlap the range
+      } else {
+        const double lo = teach_index_of_frame(row.gt_first), hi = teach_index_of_frame(row.gt_last);
+        row.pairing_error = row.teach_index < lo ? row.teach_index - lo : row.teach_index - hi;
+      }
+    }
+    ev << row.j << ',' << (row.localized ? row.teach_index : NAN) << ',' << row.gt_index << ',' << row.pairing_error << ','
+       << row.shift << ',' << row.gt_shift << ',' << row.shift - row.gt_shift << '\n';
   }
 }
 
@@ -283,7 +288,13 @@ void ReportSink::stop() {
   y << "teach_images: " << memory_->memory()->size() << "\n";
   if (!gt_file_.empty()) {
     y << "ground_truth: \"" << gt_file_ << "\"\nwith_truth: " << m.with_truth << "\n";
-    y << "pairing_tolerance: " << pair_tol_ << "\npairing_correct: " << m.pairing_correct << "\npairing_fraction: " << m.pairing_fraction << "\n";
+    // Ranges are sets of right answers (no tolerance); single frames count within pairing_tolerance.
+    const bool ranges = !gt_.empty() && gt_.front().range;
+    if (ranges)
+      y << "pairing_truth: ranges\n";
+    else
+      y << "pairing_truth: frames\npairing_tolerance: " << pair_tol_ << "\n";
+    y << "pairing_correct: " << m.pairing_correct << "\npairing_fraction: " << m.pairing_fraction << "\n";
     if (m.pairing_evaluated) y << "pairing_mae: " << m.pairing_mae << "\n";
     if (m.shift_evaluated)
       y << "shift_tolerance: " << shift_tol_ << "\nshift_mae: " << m.shift_mae << "\nshift_fraction: " << m.shift_fraction << "\n";
@@ -292,7 +303,11 @@ void ReportSink::stop() {
   std::string one_line = "dich.report: " + std::to_string(m.repeat_images) + " repeat images, " + std::to_string(m.localized) + " localized";
   if (!gt_file_.empty()) {
     std::ostringstream o;
-    o << std::setprecision(3) << "; pairing within " << pair_tol_ << ": " << m.pairing_fraction;
+    o << std::setprecision(3) << "; pairing ";
+    if (!gt_.empty() && gt_.front().range)
+      o << "inside the truth ranges: " << m.pairing_fraction;
+    else
+      o << "within " << pair_tol_ << ": " << m.pairing_fraction;
     if (m.pairing_evaluated) o << " (MAE " << m.pairing_mae << " images)";
     if (m.shift_evaluated) o << "; shift MAE " << m.shift_mae << " px";
     one_line += o.str();

@@ -42,6 +42,7 @@ class ReportSink : public dichflow::Stage {
     double j = 0, teach_index = -1, teach_first = 0, teach_last = 0, shift = NAN;
     bool localized = false, lost = false, has_shift = false, has_gt = false, gt_range = false;
     double gt_index = NAN, gt_first = NAN, gt_last = NAN, gt_shift = NAN;
+    double pairing_error = NAN;  // teach images from the truth (a range: 0 inside, else to its nearer end)
     double repeat_mid = 0;  // middle camera frame of the repeat J
   };
   struct MapColumnData {

@@ -3,6 +3,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <map>
 
 #include <opencv2/imgcodecs.hpp>
 
@@ -78,6 +79,51 @@ TEST_F(DichStages, RepeatEqualsTeachPairsOnTheDiagonalWithZeroShift) {
   int lines = 0;
   while (std::getline(csv, line)) ++lines;
   EXPECT_EQ(lines, 49);
+}
+
+// Ground truth given as ranges of right answers (query_index,first_ref_index,last_ref_index, as the corridor
+// data): a pairing that overlaps the range is correct with error 0, one outside is off by its distance to the
+// nearer end, in teach images. Repeat = teach pairs J k with J k (frames 5k..5k+5, centre 5k+2.5).
+TEST_F(DichStages, RangeGroundTruthScoresTheDistanceToTheRange) {
+  auto run_with_ranges = [&](int from, int to) {
+    const fs::path gt = dir / ("ranges_" + std::to_string(from) + ".csv");
+    {
+      std::ofstream f(gt);
+      f << "query_index,first_ref_index,last_ref_index\n";
+      for (int q = 0; q <= 240; ++q) f << q << ',' << std::max(0, q + from) << ',' << q + to << '\n';
+    }
+    dichflow::testing::GraphHarness h;
+    h.source<Image>("t.frames", repeat(241, 0, 6, 0));
+    h.sink<LocalizationEstimate>("t.estimates");
+    std::string g = graph();
+    const std::string out = "output: " + (dir / "report").string();
+    g.replace(g.find(out), out.size(), out + ", ground_truth: " + gt.string());
+    auto r = h.run_string(g);
+    EXPECT_TRUE(r.ok()) << r.error;
+    std::map<std::string, double> summary;
+    std::ifstream y(dir / "report" / "summary.yaml");
+    for (std::string line; std::getline(y, line);) {
+      const auto colon = line.find(": ");
+      if (line[0] != '#' && colon != std::string::npos) {
+        try {
+          summary[line.substr(0, colon)] = std::stod(line.substr(colon + 2));
+        } catch (const std::exception&) {
+        }
+      }
+    }
+    return summary;
+  };
+  // Truth around the same frames: every pairing overlaps its range.
+  auto inside = run_with_ranges(-2, 2);
+  EXPECT_EQ(inside["with_truth"], 48);
+  EXPECT_GE(inside["pairing_fraction"], 45.0 / 48);
+  EXPECT_LE(inside["pairing_mae"], 0.1);
+  // Truth 15..20 frames ahead: J k (frames 5k..5k+5, centre 5k+2.5) takes the range of query frame 5k+2,
+  // [5k+17, 5k+22], whose first frame is teach J k+2.9: error 2.9 images, none correct.
+  auto behind = run_with_ranges(15, 20);
+  EXPECT_EQ(behind["with_truth"], 48);
+  EXPECT_LE(behind["pairing_fraction"], 3.0 / 48);
+  EXPECT_NEAR(behind["pairing_mae"], 2.9, 0.2);
 }
 
 TEST_F(DichStages, LateralOffsetGivesShiftOfTheRightSign) {
