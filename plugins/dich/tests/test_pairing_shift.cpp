@@ -7,6 +7,11 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include <unistd.h>
 
 #include "dich/localizer.hpp"
 #include "dich/synthetic.hpp"
@@ -152,6 +157,51 @@ TEST(Pairing, GlobalSearchFindsAKidnappedStart) {
     EXPECT_LE(std::abs(r.pairing.teach_index - (170 + static_cast<std::int64_t>(J.index))), 2) << J.index;
   }
   EXPECT_EQ(first_found, lp.pairing.global.min_columns - 1);  // found as soon as it may search
+}
+
+// Bytes of `file` mapped into this process (the Rss of its mappings in /proc/self/smaps).
+std::size_t resident_bytes_of_mapping(const std::string& file) {
+  std::ifstream smaps("/proc/self/smaps");
+  std::size_t kb = 0;
+  bool inside = false;
+  for (std::string line; std::getline(smaps, line);) {
+    const bool header = !line.empty() && std::isxdigit(static_cast<unsigned char>(line[0])) && line.find('-') < 17;
+    if (header) inside = line.size() >= file.size() && line.compare(line.size() - file.size(), file.size(), file) == 0;
+    else if (inside && line.rfind("Rss:", 0) == 0) kb += std::stoul(line.substr(4));
+  }
+  return kb * 1024;
+}
+
+// "A record much longer than memory should still work": the teach memory is a read-only mapping of its cache
+// file, and tracking reads only the teach images its window needs. A 600-image record (31 MB) tracked over
+// its first 60 images must leave most of the file unread by this process.
+TEST(Pairing, ALongRecordIsOnlyReadWhereTheWindowIs) {
+  const DifferenceParams dp = test_difference();
+  const auto dir = std::filesystem::temp_directory_path() / ("dich_long_" + std::to_string(::getpid()));
+  std::filesystem::remove_all(dir);
+  SyntheticSequence teach(scene(), 1201, 0, 3, 0, 1.0, 11, "long-teach");
+  TeachMemory::open(teach, dp, TeachMemoryOptions{dir.string()});  // build the cache file, then let it go
+  auto mem = TeachMemory::open(teach, dp, TeachMemoryOptions{dir.string()});
+  ASSERT_TRUE(mem->from_cache());
+  ASSERT_EQ(mem->size(), 600u);
+  const std::size_t file_bytes = std::filesystem::file_size(mem->path());
+  EXPECT_GT(file_bytes, 30000000u);
+
+  Localizer loc(mem, LocalizerParams{});
+  SyntheticSequence repeat(scene(), 121, 0, 3, 0, 1.0, 12, "long-repeat");
+  int on_diagonal = 0;
+  for (const auto& J : repeat_images(repeat, dp)) {
+    const auto r = loc.push(J);
+    if (std::abs(r.pairing.teach_index - static_cast<std::int64_t>(J.index)) <= 1) ++on_diagonal;
+  }
+  EXPECT_GE(on_diagonal, 55);
+  const std::size_t resident = resident_bytes_of_mapping(mem->path());
+  std::printf("teach cache file %zu bytes, %zu mapped in after tracking 60 images\n", file_bytes, resident);
+  // The window covers teach images 0..~110 (w_t = 50 ahead of the prediction) plus page fault-around: a
+  // quarter of the file is a generous bound; reading everything would give 100 %.
+  EXPECT_GT(resident, 0u) << "the teach images must be read through the mapping of " << mem->path();
+  EXPECT_LT(resident, file_bytes / 4);
+  std::filesystem::remove_all(dir);
 }
 
 TEST(Pairing, BlankImagesGiveNoAroisAndLostWithoutCrashing) {
