@@ -27,6 +27,7 @@ class RecordSequence : public dich::FrameSequence {
   }
   size_t size() const override { return reader_.size(); }
   cv::Mat frame(size_t i) const override { return reader_.frame(i); }
+  void read(size_t i, cv::Mat& out) const override { reader_.frame(i, out); }
   std::uint64_t frame_number(size_t i) const override {
     const auto f = reader_.row(i).frame_number;
     return f >= 0 ? static_cast<std::uint64_t>(f) : i;

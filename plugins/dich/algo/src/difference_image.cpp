@@ -9,20 +9,24 @@
 namespace dich {
 
 cv::Mat luminance(const cv::Mat& frame) {
+  cv::Mat lum;
+  luminance_into(frame, lum);
+  return lum;
+}
+
+void luminance_into(const cv::Mat& frame, cv::Mat& lum) {
   if (frame.empty()) throw InputError("difference image: empty camera frame");
   if (frame.depth() != CV_8U)
     throw InputError("difference image: camera frame must be 8-bit (got OpenCV depth " +
                      std::to_string(frame.depth()) + ")");
-  cv::Mat lum;
   switch (frame.channels()) {
-    case 1: lum = frame; break;
+    case 1: frame.copyTo(lum); break;
     case 3: cv::cvtColor(frame, lum, cv::COLOR_BGR2GRAY); break;
     case 4: cv::cvtColor(frame, lum, cv::COLOR_BGRA2GRAY); break;
     default:
       throw InputError("difference image: camera frame must have 1, 3 or 4 channels (got " +
                        std::to_string(frame.channels()) + ")");
   }
-  return lum;
 }
 
 std::vector<std::uint8_t> threshold_table(const DifferenceParams& p) {
@@ -94,7 +98,9 @@ cv::Mat area_sum_downscale(const cv::Mat& acc, int width, int height, int levels
   const int W = acc.cols, H = acc.rows;
   const Taps tx = make_taps(W, width), ty = make_taps(H, height);
   // Horizontal pass: camera rows x J columns, weights in units of 1/width of a camera pixel.
-  std::vector<std::int32_t> hs(static_cast<size_t>(H) * width);
+  // Scratch kept per thread: a fresh half-megabyte buffer per J cost page faults (glibc returns it to the kernel).
+  thread_local std::vector<std::int32_t> hs;
+  hs.resize(static_cast<size_t>(H) * width);
   for (int y = 0; y < H; ++y) {
     const std::uint8_t* row = acc.ptr<std::uint8_t>(y);
     std::int32_t* out = hs.data() + static_cast<size_t>(y) * width;
@@ -141,7 +147,10 @@ void DifferenceImageBuilder::reset() {
 
 std::optional<DifferenceImage> DifferenceImageBuilder::push(const cv::Mat& frame, std::uint64_t camera_frame,
                                                             double stamp) {
-  cv::Mat lum = luminance(frame);
+  // Luminance into the buffer of the frame before the previous one: no allocation per frame. It is our own copy,
+  // so the caller may reuse its frame buffer.
+  luminance_into(frame, spare_);
+  cv::Mat lum = spare_;
   if (camera_size_.area() == 0) {
     camera_size_ = lum.size();
     levels_ = area_levels_for(params_, lum.cols, lum.rows);
@@ -159,11 +168,14 @@ std::optional<DifferenceImage> DifferenceImageBuilder::push(const cv::Mat& frame
     cv::Mat small;
     cv::resize(lum, small, cv::Size(params_.width, params_.height), 0, 0, cv::INTER_AREA);
     lum = small;
-  } else if (!lum.isContinuous() || lum.data == frame.data) {
-    lum = lum.clone();  // keep our own copy: the caller may reuse its frame buffer
   }
+  // Keep lum as the previous frame; the old previous buffer becomes the spare (never handed out).
+  auto keep_as_previous = [&] {
+    if (lum.data == spare_.data) std::swap(previous_, spare_);
+    else previous_ = lum;
+  };
   if (previous_.empty()) {
-    previous_ = lum;
+    keep_as_previous();
     first_frame_ = camera_frame;
     first_stamp_ = stamp;
     return std::nullopt;
@@ -179,12 +191,12 @@ std::optional<DifferenceImage> DifferenceImageBuilder::push(const cv::Mat& frame
     std::uint8_t* acc = accumulated_.ptr<std::uint8_t>(y);
     for (int x = 0; x < cols; ++x) acc[x] += table[(prev[x] << 8) | cur[x]];
   }
-  previous_ = lum;
+  keep_as_previous();
   if (++diffs_ < params_.tau) return std::nullopt;
 
   DifferenceImage out;
   if (params_.threshold_at == ThresholdAt::j_resolution)
-    out.image = accumulated_;
+    out.image = accumulated_.clone();  // the sum buffer is reused for the next J
   else
     out.image = area_sum_downscale(accumulated_, params_.width, params_.height, levels_);
   out.index = next_index_++;
@@ -192,7 +204,7 @@ std::optional<DifferenceImage> DifferenceImageBuilder::push(const cv::Mat& frame
   out.first_stamp = first_stamp_;
   out.last_frame = camera_frame;
   out.last_stamp = stamp;
-  accumulated_ = cv::Mat();  // a fresh buffer: out.image may alias the old one
+  accumulated_.setTo(0);
   diffs_ = 0;
   first_frame_ = camera_frame;  // the last frame of J_k is the first frame of J_{k+1}
   first_stamp_ = stamp;

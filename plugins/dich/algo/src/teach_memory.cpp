@@ -11,6 +11,7 @@
 #include <filesystem>
 #include <optional>
 
+#include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
 namespace dich {
@@ -107,23 +108,26 @@ void compute_all(const FrameSequence& seq, const DifferenceParams& p, size_t cou
   auto check = [&](const DifferenceImage& J) {
     if (J.image.cols != p.width || J.image.rows != p.height) throw InputError("teach memory: bad J size");
   };
-  if (parallel && seq.concurrent_frames() && count > 1) {
-    // J_k depends only on frames tau*k ... tau*k+tau, so teach images are independent tasks.
-    tbb::parallel_for(size_t(0), count, [&](size_t k) {
-      DifferenceImageBuilder b(p);
-      std::optional<DifferenceImage> J;
-      for (size_t f = tau * k; f <= tau * k + tau; ++f) J = b.push(seq.frame(f), seq.frame_number(f), seq.stamp(f));
-      check(*J);
-      J->index = k;
-      fill_slot(*J, base, h, k);
-    });
-  } else {
-    DifferenceImageBuilder b(p);  // one stream: every frame decoded once
-    for (size_t f = 0; f < count * tau + 1; ++f)
-      if (auto J = b.push(seq.frame(f), seq.frame_number(f), seq.stamp(f))) {
+  // Teach images first .. last-1 as one stream: frames tau*first ... tau*last, each read once into one buffer.
+  auto build_range = [&](size_t first, size_t last) {
+    DifferenceImageBuilder b(p);
+    cv::Mat frame;
+    for (size_t f = tau * first; f <= tau * last; ++f) {
+      seq.read(f, frame);
+      if (auto J = b.push(frame, seq.frame_number(f), seq.stamp(f))) {
         check(*J);
+        J->index = first + J->index;
         fill_slot(*J, base, h, J->index);
       }
+    }
+  };
+  if (parallel && seq.concurrent_frames() && count > 1) {
+    // J_k depends only on frames tau*k ... tau*k+tau, so runs of teach images are independent tasks. Runs of 8
+    // read the frame shared by two neighbours once in 8 instead of twice, and leave enough tasks to balance.
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, count, 8),
+                      [&](const tbb::blocked_range<size_t>& r) { build_range(r.begin(), r.end()); });
+  } else {
+    build_range(0, count);
   }
 }
 

@@ -29,6 +29,8 @@ struct DifferenceImage {
 /// Luminance of an 8-bit BGR, BGRA or gray image per Eq. B.3 (0.299 R + 0.587 G + 0.114 B, OpenCV's
 /// 14-bit fixed-point rounding: within 1 grey level of the exact formula). Throws InputError otherwise.
 cv::Mat luminance(const cv::Mat& frame);
+/// The same into `out`, reusing its buffer when it has the right size (always a copy, never aliases frame).
+void luminance_into(const cv::Mat& frame, cv::Mat& out);
 
 /// The 256x256 threshold table T[previous][current] in {0, 1} of Eq. 3.1-3.2 for these parameters.
 std::vector<std::uint8_t> threshold_table(const DifferenceParams& params);
@@ -63,7 +65,8 @@ class DifferenceImageBuilder {
   DifferenceParams params_;
   std::vector<std::uint8_t> table_;  // 256x256, row = previous luminance
   cv::Mat previous_;                 // luminance of the previous frame (camera or J resolution)
-  cv::Mat accumulated_;              // sum of the maps of the J in progress
+  cv::Mat spare_;                    // the luminance buffer before that, refilled by the next frame
+  cv::Mat accumulated_;              // sum of the maps of the J in progress (zeroed in place after each J)
   int diffs_ = 0;                    // differences accumulated into accumulated_
   int levels_ = 1;
   cv::Size camera_size_;

@@ -35,6 +35,9 @@ class FrameSequence {
   virtual size_t size() const = 0;
   /// Frame i (CV_8UC3 BGR or CV_8UC1), 0 <= i < size().
   virtual cv::Mat frame(size_t i) const = 0;
+  /// Frame i into `out`, reusing its buffer where the source can (the teach memory build reads thousands of
+  /// frames; fresh buffers cost page faults). Default: out = frame(i).
+  virtual void read(size_t i, cv::Mat& out) const { out = frame(i); }
   /// Camera frame number of frame i (carried into DifferenceImage::first_frame/last_frame).
   virtual std::uint64_t frame_number(size_t i) const = 0;
   /// Timestamp of frame i in seconds.
