@@ -19,6 +19,7 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   clang libclang-rt-14-dev       # the libFuzzer target for the graph loader
   xvfb xauth                     # the ground-truth tool's window test runs under a virtual X server
+  time                           # /usr/bin/time: peak memory in scripts/bench-offline.sh
 )
 
 install_packages() {
