@@ -23,7 +23,7 @@ variables:
   slope_min: 0
   slope_max: 3
   global_exhaustive_below: 0
-  global_min_confidence: 0.25
+  global_min_confidence: 0.5
   teach_cache: 0            # teach images kept prepared (~1 MB each); 0 = w_t + 32
   shift_w_r: "${w_r}"       # Eq. 3.16 pairs summed by the shift; Table 5.1: the same w_r as the pairing
 

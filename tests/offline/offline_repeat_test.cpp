@@ -92,6 +92,34 @@ TEST_F(OfflineRepeat, PairsASimulatedRepeatRecordWithItsTeachRecord) {
   EXPECT_GT(s["with_truth"].as<int>(), 100);
   EXPECT_GE(fraction, kMinFraction);
   EXPECT_LE(mae, kMaxMae);
+
+  // Kidnapped robot: the repeat replayed from its frame 250 (2.5 m along), global search. The corridor repeats
+  // (floor tiles every 1.2 m, doors every ~4 m), so the search must wait until it is sure rather than lock onto
+  // a look-alike place: every image it localizes must be paired right.
+  run("repeat_offline.yaml", {{"teach", (dir / "teach").string()}, {"repeat", (dir / "repeat").string()},
+                              {"output", (dir / "global").string()}, {"ground_truth", (dir / "gt.csv").string()},
+                              {"initial", "global_search"}, {"repeat.start", "250"}});
+  std::ifstream ev(dir / "global" / "evaluation.csv");
+  std::string line;
+  std::getline(ev, line);  // repeat_index,teach_index,gt_teach_index,pairing_error,...
+  int rows = 0, localized = 0, right = 0;
+  while (std::getline(ev, line)) {
+    std::stringstream ss(line);
+    std::string j, teach, gt, err;
+    std::getline(ss, j, ',');
+    std::getline(ss, teach, ',');
+    std::getline(ss, gt, ',');
+    std::getline(ss, err, ',');
+    ++rows;
+    if (teach == "nan") continue;
+    ++localized;
+    if (std::abs(std::stod(err)) <= 2.0) ++right;
+  }
+  std::cout << "global search from repeat frame 250: " << localized << " of " << rows << " images localized, " << right
+            << " within 2 teach images\n";
+  EXPECT_GT(rows, 40);
+  EXPECT_GE(localized, rows / 2) << "the search never became sure";
+  EXPECT_GE(right, localized * 9 / 10) << "localized at a look-alike place";
 }
 
 }  // namespace

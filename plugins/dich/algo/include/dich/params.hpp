@@ -142,7 +142,7 @@ struct GlobalSearchParams {
   /// Extra teach images searched on each side of a candidate line during verification.
   int margin = 6;
   /// Accept the search only when confidence >= this; otherwise report "searching" and retry next J.
-  double min_confidence = 0.25;
+  double min_confidence = 0.5;
   /// Records of at most this many teach images are searched exhaustively instead: the full S over the whole
   /// record x the recent repeat images, then the ordinary trend fit over it (confidence = its inlier column
   /// fraction). 0 = never [default].
