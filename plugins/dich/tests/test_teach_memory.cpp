@@ -1,6 +1,7 @@
 // TeachMemory: equality with the streaming builder, cache file round trip, keys, compactness, concurrency.
 #include <gtest/gtest.h>
 
+#include <cstring>
 #include <filesystem>
 #include <atomic>
 #include <thread>
@@ -111,4 +112,66 @@ TEST(TeachMemory, FromImagesChecksSizes) {
   EXPECT_THROW(TeachMemory::from_images(v, DifferenceParams{}), InputError);
   v.pop_back();
   EXPECT_EQ(TeachMemory::from_images(v, DifferenceParams{})->size(), 1u);
+}
+
+// The teach network writes the cache while recording: the file TeachMemoryWriter leaves is the one open() would
+// have computed, found by open() without computing anything.
+TEST(TeachMemoryWriter, WritesTheCacheFileOpenWouldHaveBuilt) {
+  const SyntheticScene scene(320, 240, 800, 9);
+  SyntheticSequence seq(scene, 53, 0, 3, 0, 1.0, 4, "tmw");  // 53 frames, tau 5 -> 10 J's
+  DifferenceParams p;
+  const std::string dir = temp_dir("writer");
+  {
+    TeachMemoryWriter w(dir, p);
+    DifferenceImageBuilder b(p);
+    for (size_t f = 0; f < seq.size(); ++f)
+      if (auto J = b.push(seq.frame(f), seq.frame_number(f), seq.stamp(f))) w.add(*J);
+    ASSERT_EQ(w.size(), 10u);
+    EXPECT_THROW(w.finish(seq.identity(), 60), InputError) << "60 frames make 11 J's, not 10";
+    const std::string path = w.finish(seq.identity(), seq.size());
+    EXPECT_EQ(std::filesystem::path(path).filename().string(), TeachMemory::cache_file_name(seq, p));
+  }
+  auto loaded = TeachMemory::open(seq, p, TeachMemoryOptions{dir});
+  EXPECT_TRUE(loaded->from_cache());
+  auto computed = TeachMemory::open(seq, p);  // in memory
+  ASSERT_EQ(loaded->size(), computed->size());
+  for (size_t k = 0; k < computed->size(); ++k) {
+    EXPECT_EQ(cv::countNonZero(loaded->image(k) != computed->image(k)), 0) << k;
+    const auto a = loaded->info(k), b = computed->info(k);
+    EXPECT_EQ(a.first_frame, b.first_frame);
+    EXPECT_EQ(a.last_frame, b.last_frame);
+    EXPECT_EQ(a.nonzero, b.nonzero);
+    EXPECT_EQ(a.last_stamp, b.last_stamp);
+    EXPECT_EQ(std::memcmp(loaded->coarse(k), computed->coarse(k), sizeof(float) * loaded->coarse_width() * loaded->coarse_height()), 0);
+  }
+  // Only the cache file is left: the spool is gone.
+  size_t files = 0;
+  for (auto& e : std::filesystem::directory_iterator(dir)) {
+    ++files;
+    EXPECT_EQ(e.path().extension(), ".bin") << e.path();
+  }
+  EXPECT_EQ(files, 1u);
+  std::filesystem::remove_all(dir);
+}
+
+TEST(TeachMemoryWriter, AnUnfinishedWriterLeavesNothingAndOutOfOrderJsAreRefused) {
+  const SyntheticScene scene(320, 240, 800, 9);
+  SyntheticSequence seq(scene, 21, 0, 3, 0, 1.0, 4, "tmw2");
+  DifferenceParams p;
+  const std::string dir = temp_dir("writer_unfinished");
+  {
+    TeachMemoryWriter w(dir, p);
+    DifferenceImageBuilder b(p);
+    std::vector<DifferenceImage> js;
+    for (size_t f = 0; f < seq.size(); ++f)
+      if (auto J = b.push(seq.frame(f), seq.frame_number(f), seq.stamp(f))) js.push_back(*J);
+    ASSERT_EQ(js.size(), 4u);
+    EXPECT_THROW(w.add(js[1]), InputError);
+    w.add(js[0]);
+    EXPECT_THROW(w.add(js[0]), InputError);
+  }  // a run that failed before finish()
+  EXPECT_TRUE(std::filesystem::is_empty(dir));
+  auto m = TeachMemory::open(seq, p, TeachMemoryOptions{dir});
+  EXPECT_FALSE(m->from_cache());
+  std::filesystem::remove_all(dir);
 }

@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <functional>
 #include <optional>
 
 #include <tbb/blocked_range.h>
@@ -79,13 +80,11 @@ Layout make_layout(size_t count, const DifferenceParams& p, const std::string& k
   return L;
 }
 
-// Computes J_k of the sequence into the store slots (image, entry, coarse).
-void fill_slot(const DifferenceImage& J, std::uint8_t* base, const Header& h, size_t k) {
-  std::uint8_t* img = base + h.images_offset + k * h.image_stride;
+// The table entry of J as teach image k.
+Entry make_entry(const DifferenceImage& J, size_t k) {
   std::uint32_t nz = 0;
   for (int r = 0; r < J.image.rows; ++r) {
     const std::uint8_t* p = J.image.ptr<std::uint8_t>(r);
-    std::memcpy(img + static_cast<size_t>(r) * J.image.cols, p, J.image.cols);
     for (int c = 0; c < J.image.cols; ++c) nz += p[c] != 0;
   }
   Entry e{};
@@ -95,6 +94,15 @@ void fill_slot(const DifferenceImage& J, std::uint8_t* base, const Header& h, si
   e.first_stamp = J.first_stamp;
   e.last_stamp = J.last_stamp;
   e.nonzero = nz;
+  return e;
+}
+
+// Stores J as teach image k into the store slots (image, entry, coarse).
+void fill_slot(const DifferenceImage& J, std::uint8_t* base, const Header& h, size_t k) {
+  std::uint8_t* img = base + h.images_offset + k * h.image_stride;
+  for (int r = 0; r < J.image.rows; ++r)
+    std::memcpy(img + static_cast<size_t>(r) * J.image.cols, J.image.ptr<std::uint8_t>(r), J.image.cols);
+  const Entry e = make_entry(J, k);
   std::memcpy(base + h.entries_offset + k * sizeof(Entry), &e, sizeof e);
   std::vector<float> coarse;
   coarse_descriptor(J.image, coarse);
@@ -133,6 +141,45 @@ void compute_all(const FrameSequence& seq, const DifferenceParams& p, size_t cou
 
 std::string errno_text() { return std::strerror(errno); }
 
+// Writes a complete store to `path`: through a writable mapping of a temporary file, the header last, synced,
+// then renamed into place, so a crash never leaves a half-written file that looks valid.
+void write_store(const std::string& path, const Layout& L, const std::string& key,
+                 const std::function<void(std::uint8_t*)>& fill_slots) {
+  std::error_code ec;
+  const std::string tmp = path + ".tmp." + std::to_string(::getpid());
+  const int fd = ::open(tmp.c_str(), O_RDWR | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) throw Error("teach memory: cannot create " + tmp + ": " + errno_text());
+  if (ftruncate(fd, static_cast<off_t>(L.total)) != 0) {
+    const std::string err = errno_text();
+    ::close(fd);
+    std::filesystem::remove(tmp, ec);
+    throw Error("teach memory: cannot size " + tmp + ": " + err);
+  }
+  void* addr = mmap(nullptr, L.total, PROT_READ | PROT_WRITE, MAP_SHARED, fd, 0);
+  ::close(fd);
+  if (addr == MAP_FAILED) {
+    std::filesystem::remove(tmp, ec);
+    throw Error("teach memory: cannot map " + tmp + ": " + errno_text());
+  }
+  auto* base = static_cast<std::uint8_t*>(addr);
+  try {
+    std::memcpy(base + L.h.key_offset, key.data(), key.size());
+    fill_slots(base);
+    std::memcpy(base, &L.h, sizeof L.h);
+    if (msync(addr, L.total, MS_SYNC) != 0) throw Error("teach memory: cannot write " + tmp + ": " + errno_text());
+  } catch (...) {
+    munmap(addr, L.total);
+    std::filesystem::remove(tmp, ec);
+    throw;
+  }
+  munmap(addr, L.total);
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) {
+    std::filesystem::remove(tmp, ec);
+    throw Error("teach memory: cannot rename " + tmp + " to " + path);
+  }
+}
+
 }  // namespace
 
 void coarse_descriptor(const cv::Mat& J, std::vector<float>& out) {
@@ -148,9 +195,12 @@ void coarse_descriptor(const cv::Mat& J, std::vector<float>& out) {
 }
 
 std::string TeachMemory::cache_file_name(const FrameSequence& seq, const DifferenceParams& p) {
+  return cache_file_name(seq.identity(), seq.size(), p);
+}
+
+std::string TeachMemory::cache_file_name(const std::string& identity, size_t frames, const DifferenceParams& p) {
   char buf[32];
-  std::snprintf(buf, sizeof buf, "%016llx.bin",
-                static_cast<unsigned long long>(fnv1a(key_text(seq.identity(), p, seq.size()))));
+  std::snprintf(buf, sizeof buf, "%016llx.bin", static_cast<unsigned long long>(fnv1a(key_text(identity, p, frames))));
   return buf;
 }
 
@@ -277,41 +327,72 @@ std::shared_ptr<const TeachMemory> TeachMemory::open(const FrameSequence& seq, c
     return m;
   }
 
-  // Build through a writable mapping of a temporary file, header last, then rename into place.
-  const std::string tmp = path + ".tmp." + std::to_string(::getpid());
-  const int fd = ::open(tmp.c_str(), O_RDWR | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0) throw Error("teach memory: cannot create " + tmp + ": " + errno_text());
-  if (ftruncate(fd, static_cast<off_t>(L.total)) != 0) {
-    const std::string err = errno_text();
-    ::close(fd);
-    std::filesystem::remove(tmp, ec);
-    throw Error("teach memory: cannot size " + tmp + ": " + err);
-  }
-  void* addr = mmap(nullptr, L.total, PROT_READ | PROT_WRITE, MAP_SHARED, fd, 0);
-  ::close(fd);
-  if (addr == MAP_FAILED) {
-    std::filesystem::remove(tmp, ec);
-    throw Error("teach memory: cannot map " + tmp + ": " + errno_text());
-  }
-  auto* base = static_cast<std::uint8_t*>(addr);
-  try {
-    std::memcpy(base + L.h.key_offset, key.data(), key.size());
-    compute_all(seq, p, count, base, L.h, opt.parallel);
-    std::memcpy(base, &L.h, sizeof L.h);
-    if (msync(addr, L.total, MS_SYNC) != 0) throw Error("teach memory: cannot write " + tmp + ": " + errno_text());
-  } catch (...) {
-    munmap(addr, L.total);
-    std::filesystem::remove(tmp, ec);
-    throw;
-  }
-  munmap(addr, L.total);
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) {
-    std::filesystem::remove(tmp, ec);
-    throw Error("teach memory: cannot rename " + tmp + " to " + path);
-  }
+  write_store(path, L, key, [&](std::uint8_t* base) { compute_all(seq, p, count, base, L.h, opt.parallel); });
   if (!map_file(path)) throw Error("teach memory: cannot map the cache file just written: " + path);
   return m;
+}
+
+struct TeachMemoryWriter::Spool {
+  std::vector<Entry> entries;
+  std::vector<float> coarse;
+  std::string images_path;  // the J's, width*height bytes each, in order
+  int fd = -1;
+};
+
+TeachMemoryWriter::TeachMemoryWriter(std::string cache_dir, const DifferenceParams& params)
+    : cache_dir_(std::move(cache_dir)), params_(params), spool_(std::make_unique<Spool>()) {
+  params_.validate();
+  std::error_code ec;
+  std::filesystem::create_directories(cache_dir_, ec);
+  if (ec) throw Error("teach memory: cannot create cache folder " + cache_dir_ + ": " + ec.message());
+  spool_->images_path = (std::filesystem::path(cache_dir_) / ("spool." + std::to_string(::getpid()) + "." +
+                                                               std::to_string(reinterpret_cast<std::uintptr_t>(this)) + ".tmp")).string();
+  spool_->fd = ::open(spool_->images_path.c_str(), O_RDWR | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (spool_->fd < 0) throw Error("teach memory: cannot create " + spool_->images_path + ": " + errno_text());
+}
+
+TeachMemoryWriter::~TeachMemoryWriter() {
+  if (spool_->fd >= 0) ::close(spool_->fd);
+  std::error_code ec;
+  std::filesystem::remove(spool_->images_path, ec);
+}
+
+size_t TeachMemoryWriter::size() const { return spool_->entries.size(); }
+
+void TeachMemoryWriter::add(const DifferenceImage& J) {
+  const size_t k = size();
+  if (J.index != k) throw InputError("teach memory writer: J " + std::to_string(J.index) + " where J " + std::to_string(k) + " was due");
+  if (J.image.type() != CV_8UC1 || J.image.cols != params_.width || J.image.rows != params_.height || !J.image.isContinuous())
+    throw InputError("teach memory writer: J must be a continuous CV_8UC1 " + std::to_string(params_.width) + "x" +
+                     std::to_string(params_.height));
+  const size_t bytes = static_cast<size_t>(params_.width) * params_.height;
+  if (::pwrite(spool_->fd, J.image.data, bytes, static_cast<off_t>(k * bytes)) != static_cast<ssize_t>(bytes))
+    throw Error("teach memory writer: cannot write " + spool_->images_path + ": " + errno_text());
+  spool_->entries.push_back(make_entry(J, k));
+  std::vector<float> c;
+  coarse_descriptor(J.image, c);
+  spool_->coarse.insert(spool_->coarse.end(), c.begin(), c.end());
+}
+
+std::string TeachMemoryWriter::finish(const std::string& identity, size_t frames) {
+  const size_t count = frames >= 1 ? (frames - 1) / static_cast<size_t>(params_.tau) : 0;
+  if (count != size())
+    throw InputError("teach memory writer: " + std::to_string(frames) + " frames make " + std::to_string(count) +
+                     " teach images at tau " + std::to_string(params_.tau) + ", but " + std::to_string(size()) + " were added");
+  const std::string key = key_text(identity, params_, frames);
+  const Layout L = make_layout(count, params_, key);
+  const std::string path = (std::filesystem::path(cache_dir_) / TeachMemory::cache_file_name(identity, frames, params_)).string();
+  const size_t bytes = static_cast<size_t>(params_.width) * params_.height;
+  write_store(path, L, key, [&](std::uint8_t* base) {
+    if (count == 0) return;
+    std::memcpy(base + L.h.entries_offset, spool_->entries.data(), count * sizeof(Entry));
+    std::memcpy(base + L.h.coarse_offset, spool_->coarse.data(), spool_->coarse.size() * sizeof(float));
+    for (size_t k = 0; k < count; ++k)
+      if (::pread(spool_->fd, base + L.h.images_offset + k * L.h.image_stride, bytes, static_cast<off_t>(k * bytes)) !=
+          static_cast<ssize_t>(bytes))
+        throw Error("teach memory writer: cannot read back " + spool_->images_path + ": " + errno_text());
+  });
+  return path;
 }
 
 }  // namespace dich

@@ -84,6 +84,8 @@ class TeachMemory {
                                                         const DifferenceParams& params);
   /// File name (without folder) that open() uses for this sequence and these parameters.
   static std::string cache_file_name(const FrameSequence& sequence, const DifferenceParams& params);
+  /// The same for a sequence of this identity and frame count.
+  static std::string cache_file_name(const std::string& identity, size_t frames, const DifferenceParams& params);
 
   ~TeachMemory();
   TeachMemory(const TeachMemory&) = delete;
@@ -128,6 +130,33 @@ class TeachMemory {
   std::vector<std::uint8_t> owned_;  // in-memory store
   void* map_ = nullptr;              // mmap'd store
   size_t map_size_ = 0;
+};
+
+/// Writes a teach memory's cache file while its record is being made: the teach network computes each J as the
+/// frames arrive (add), and finish() stores them under the record's final identity and frame count, exactly
+/// where and as TeachMemory::open would, so the first repeat run starts without computing anything. The J's
+/// are spooled to a scratch file in the cache folder (a teach run can be long), removed by the destructor; a
+/// writer destroyed without finish() (a crashed or failed run) leaves no cache file, and open() computes it.
+class TeachMemoryWriter {
+ public:
+  /// Throws Error when the folder cannot be created or written, ParameterError on bad parameters.
+  TeachMemoryWriter(std::string cache_dir, const DifferenceParams& params);
+  ~TeachMemoryWriter();
+  TeachMemoryWriter(const TeachMemoryWriter&) = delete;
+  TeachMemoryWriter& operator=(const TeachMemoryWriter&) = delete;
+
+  /// Appends J (J.index must be size(): the J's of one stream, in order). Throws InputError otherwise.
+  void add(const DifferenceImage& J);
+  size_t size() const;
+  /// Writes the cache file for a sequence with this identity and `frames` camera frames (which must make exactly
+  /// size() J's at tau) and returns its path. Throws InputError on a count mismatch, Error on I/O failure.
+  std::string finish(const std::string& identity, size_t frames);
+
+ private:
+  struct Spool;
+  std::string cache_dir_;
+  DifferenceParams params_;
+  std::unique_ptr<Spool> spool_;
 };
 
 }  // namespace dich
