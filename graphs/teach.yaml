@@ -36,6 +36,9 @@ stages:
   recorder:
     type: record.writer
     params: {path: "${record}", overwrite: "${overwrite}", only_while_moving: true, camera: "${camera}", fps: "${fps}"}
+  teach_cache:                  # the teach difference images, computed while recording: the repeat starts at once
+    type: dich.teach_cache
+    params: {record: "${record}"}
   display:
     type: io.display
     params: {enabled: "${display}", window: teach}
@@ -44,4 +47,5 @@ connections:
   - camera.image -> recorder.image
   - keys.command -> recorder.command
   - odometry.odometry -> recorder.odometry
+  - recorder.recorded -> teach_cache.image
   - {from: camera.image, to: display.image, queue: latest, capacity: 1}

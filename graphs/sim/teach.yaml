@@ -37,6 +37,9 @@ stages:
   recorder:
     type: record.writer
     params: {path: "${record}", overwrite: "${overwrite}", camera: "sim.camera ${camera_width}x${camera_height} ${fov}deg", fps: 30, only_while_moving: true}
+  teach_cache:                  # the teach difference images, computed while recording: the repeat starts at once
+    type: dich.teach_cache
+    params: {record: "${record}"}
   true_path:
     type: io.csv
     params: {path: "${record}-path.csv"}
@@ -47,3 +50,4 @@ connections:
   - route.command -> recorder.command
   - camera.odometry -> recorder.odometry
   - camera.pose -> true_path.in
+  - recorder.recorded -> teach_cache.image

@@ -1,5 +1,5 @@
 # DICH localization algorithms (thesis chapter 3 + appendix B) as a plain C++ library, independent of the
-# dichflow engine. Engine stage adapters will live in stages/ and link dich_algo.
+# dichflow engine. Engine stage adapters live in stages/ and link dich_algo.
 add_library(dich_algo STATIC
   algo/src/params.cpp
   algo/src/difference_image.cpp
@@ -41,7 +41,7 @@ endif()
 if("record" MATCHES "^(${DICHFLOW_PLUGIN_FILTER})$" AND "plot" MATCHES "^(${DICHFLOW_PLUGIN_FILTER})$")
   dichflow_add_plugin(dich
     SOURCES stages/plugin.cpp stages/dich_params.cpp stages/teach_memory_resource.cpp
-            stages/localization_stages.cpp stages/report_sink.cpp
+            stages/localization_stages.cpp stages/report_sink.cpp stages/teach_cache_sink.cpp
     LIBS dich_algo record_core plot_core dichflow::msgs)
   target_include_directories(dichflow_plugin_dich PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/stages
     PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/stages/include)

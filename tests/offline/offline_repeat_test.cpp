@@ -8,6 +8,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <sstream>
 
 #include "dichflow/engine.hpp"
@@ -82,7 +83,26 @@ TEST_F(OfflineRepeat, PairsASimulatedRepeatRecordWithItsTeachRecord) {
     }
   }
   run("repeat_offline.yaml", {{"teach", (dir / "teach").string()}, {"repeat", (dir / "repeat").string()},
-                              {"output", (dir / "out").string()}, {"ground_truth", (dir / "gt.csv").string()}});
+                              {"output", (dir / "out").string()}, {"ground_truth", (dir / "gt.csv").string()},
+                              {"teach_memory.cache_dir", (dir / "recomputed").string()}});
+  // The teach run left (dich.teach_cache) the very cache file the repeat computes from the record: byte for byte.
+  auto only_file = [](const fs::path& d) {
+    std::vector<fs::path> files;
+    for (auto& e : fs::directory_iterator(d)) files.push_back(e.path());
+    EXPECT_EQ(files.size(), 1u) << d;
+    return files.empty() ? fs::path() : files.front();
+  };
+  const fs::path taught = only_file(dir / "teach" / "dich-cache"), recomputed = only_file(dir / "recomputed");
+  ASSERT_FALSE(taught.empty());
+  ASSERT_FALSE(recomputed.empty());
+  EXPECT_EQ(taught.filename(), recomputed.filename());
+  auto bytes = [](const fs::path& f) {
+    std::ifstream in(f, std::ios::binary);
+    return std::string(std::istreambuf_iterator<char>(in), {});
+  };
+  const std::string a = bytes(taught), b = bytes(recomputed);
+  EXPECT_GT(a.size(), 50000u);
+  EXPECT_TRUE(a == b) << "the cache written while teaching differs from the one computed from the record";
   for (auto f : {"estimates.csv", "evaluation.csv", "similarity_map.png", "shift_map.png", "summary.yaml"})
     EXPECT_TRUE(fs::exists(dir / "out" / f)) << f;
   YAML::Node s = YAML::LoadFile((dir / "out" / "summary.yaml").string());

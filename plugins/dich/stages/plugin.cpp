@@ -2,6 +2,7 @@
 
 #include "localization_stages.hpp"
 #include "report_sink.hpp"
+#include "teach_cache_sink.hpp"
 #include "teach_memory_resource.hpp"
 
 DICHFLOW_PLUGIN(registry, "dich", "1.0.0",
@@ -13,4 +14,5 @@ DICHFLOW_PLUGIN(registry, "dich", "1.0.0",
   registry.stage<dich::stages::ShiftStage>();
   registry.stage<dich::stages::ReportSink>();
   registry.stage<dich::stages::DifferenceViewStage>();
+  registry.stage<dich::stages::TeachCacheSink>();
 }

@@ -22,8 +22,7 @@ class RecordSequence : public dich::FrameSequence {
  public:
   explicit RecordSequence(const std::string& dir) : reader_(dichflow::record::Reader::open(dir)) {
     for (auto& w : reader_.warnings()) dichflow::log_warn("teach record " + dir + ": " + w);
-    identity_ = "record:" + fs::weakly_canonical(dir).string() + ":" + std::to_string(reader_.size()) + ":" +
-                reader_.metadata().created;
+    identity_ = record_identity(dir, reader_);
   }
   size_t size() const override { return reader_.size(); }
   cv::Mat frame(size_t i) const override { return reader_.frame(i); }
@@ -45,6 +44,22 @@ class RecordSequence : public dich::FrameSequence {
 };
 
 }  // namespace
+
+std::string record_identity(const std::string& dir, const dichflow::record::Reader& reader) {
+  return "record:" + fs::weakly_canonical(dir).string() + ":" + std::to_string(reader.size()) + ":" + reader.metadata().created;
+}
+
+std::string default_cache_dir(const std::string& record) {
+  std::error_code ec;
+  std::string cache = (fs::path(record) / "dich-cache").string();
+  fs::create_directories(cache, ec);
+  if (ec || access(cache.c_str(), W_OK) != 0) {
+    const char* home = std::getenv("HOME");
+    cache = (fs::path(home ? home : "/tmp") / ".cache" / "dichflow" / "dich").string();
+    fs::create_directories(cache, ec);
+  }
+  return cache;
+}
 
 dichflow::ResourceSpec TeachMemoryResource::spec() {
   dichflow::ResourceSpec s("dich.teach_memory",
@@ -75,17 +90,8 @@ void TeachMemoryResource::configure(const dichflow::Config& c) {
     throw std::runtime_error("teach record " + source_ + " has " + std::to_string(seq->size()) + " frames; at least tau + 1 = " +
                              std::to_string(params_.tau + 1) + " are needed for one difference image");
   dich::TeachMemoryOptions opt;
-  std::string cache = c.get<std::string>("cache_dir");
-  if (cache.empty()) {
-    cache = (fs::path(source_) / "dich-cache").string();
-    fs::create_directories(cache, ec);
-    if (ec || access(cache.c_str(), W_OK) != 0) {
-      const char* home = std::getenv("HOME");
-      cache = (fs::path(home ? home : "/tmp") / ".cache" / "dichflow" / "dich").string();
-      fs::create_directories(cache, ec);
-    }
-  }
-  opt.cache_dir = cache;
+  const std::string cache = c.get<std::string>("cache_dir");
+  opt.cache_dir = cache.empty() ? default_cache_dir(source_) : cache;
   opt.rebuild = c.get<bool>("rebuild");
   const auto t0 = std::chrono::steady_clock::now();
   memory_ = dich::TeachMemory::open(*seq, params_, opt);

@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <memory>
+#include <string>
 #include <utility>
 #include <vector>
 
@@ -11,7 +12,17 @@
 
 #include "dich/teach_memory.hpp"
 
+namespace dichflow::record {
+class Reader;
+}
+
 namespace dich::stages {
+
+/// The identity a teach record's cache is keyed by (path, frame count, creation time): shared by the resource
+/// that reads the cache and dich.teach_cache, which writes it during the teach run.
+std::string record_identity(const std::string& dir, const dichflow::record::Reader& reader);
+/// <record>/dich-cache, or ~/.cache/dichflow/dich when the record's folder is read-only (created).
+std::string default_cache_dir(const std::string& record);
 
 class TeachMemoryResource : public dichflow::Resource {
  public:

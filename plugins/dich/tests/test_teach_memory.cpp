@@ -3,10 +3,12 @@
 
 #include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <atomic>
 #include <thread>
 
 #include <opencv2/core.hpp>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include "dich/synthetic.hpp"
@@ -173,5 +175,24 @@ TEST(TeachMemoryWriter, AnUnfinishedWriterLeavesNothingAndOutOfOrderJsAreRefused
   EXPECT_TRUE(std::filesystem::is_empty(dir));
   auto m = TeachMemory::open(seq, p, TeachMemoryOptions{dir});
   EXPECT_FALSE(m->from_cache());
+  std::filesystem::remove_all(dir);
+}
+
+// A teach run killed with -9 leaves its spool file; the next writer in that folder removes it (its process is
+// gone) but never one of a process still running.
+TEST(TeachMemoryWriter, RemovesTheSpoolOfAKilledRun) {
+  const std::string dir = temp_dir("writer_spool");
+  std::filesystem::create_directories(dir);
+  const pid_t child = ::fork();
+  if (child == 0) ::_exit(0);
+  ASSERT_GT(child, 0);
+  ::waitpid(child, nullptr, 0);  // now a pid of no process
+  const auto dead = std::filesystem::path(dir) / ("spool." + std::to_string(child) + ".1.tmp");
+  const auto alive = std::filesystem::path(dir) / ("spool." + std::to_string(::getppid()) + ".1.tmp");
+  std::ofstream(dead) << "x";
+  std::ofstream(alive) << "x";
+  { TeachMemoryWriter w(dir, DifferenceParams{}); }
+  EXPECT_FALSE(std::filesystem::exists(dead));
+  EXPECT_TRUE(std::filesystem::exists(alive));
   std::filesystem::remove_all(dir);
 }

@@ -150,10 +150,12 @@ class Writer : public dichflow::Stage {
     StageSpec s("record.writer",
                 "Writes a teach record frame by frame (thesis 4.2.1): each frame with the latest commanded velocity and odometry. Every "
                 "frame is in the files when process() returns, so a killed run (kill -9) leaves a record readable up to its last frame");
-    s.sink()
+    s.transform()
         .input<msgs::Image>("image", "camera frames; frame number and stamp of the record row = the frame's header (the source's)")
         .sampled_input<msgs::VelocityCommand>("command", "latest commanded velocity (any rate); row v/omega, empty until the first arrives")
-        .sampled_input<msgs::Odometry>("odometry", "latest odometry (optional); row odom_x/y/theta, empty when not connected");
+        .sampled_input<msgs::Odometry>("odometry", "latest odometry (optional); row odom_x/y/theta, empty when not connected")
+        .output<msgs::Image>("recorded", "each frame kept, once it is stored, with the record's frame number and stamp (e.g. for dich.teach_cache); "
+                                         "no result for a frame not kept");
     s.required<std::string>("path", "record directory to create").path();
     s.param<bool>("overwrite", false, "replace an existing record in that directory (false: refuse, naming it)");
     s.param<bool>("only_while_moving", false,
@@ -247,6 +249,7 @@ class Writer : public dichflow::Stage {
       }
     }
     writer_->append(img.image, row);  // RecordError(BadInput) for a frame of another size/type: names both
+    ctx.out("recorded", msgs::Image{img.image, static_cast<std::uint64_t>(row.frame_number), row.timestamp});
   }
   void stop() override {
     if (!writer_) {

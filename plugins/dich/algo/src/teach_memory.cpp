@@ -1,11 +1,13 @@
 #include "dich/teach_memory.hpp"
 
 #include <fcntl.h>
+#include <signal.h>
 #include <sys/mman.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
 #include <cerrno>
+#include <cstdlib>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
@@ -345,6 +347,13 @@ TeachMemoryWriter::TeachMemoryWriter(std::string cache_dir, const DifferencePara
   std::error_code ec;
   std::filesystem::create_directories(cache_dir_, ec);
   if (ec) throw Error("teach memory: cannot create cache folder " + cache_dir_ + ": " + ec.message());
+  // A teach run killed with -9 leaves its spool behind: remove those of processes that no longer exist.
+  for (const auto& e : std::filesystem::directory_iterator(cache_dir_, ec)) {
+    const std::string name = e.path().filename().string();
+    if (name.rfind("spool.", 0) != 0 || e.path().extension() != ".tmp") continue;
+    const long pid = std::strtol(name.c_str() + 6, nullptr, 10);
+    if (pid > 0 && ::kill(static_cast<pid_t>(pid), 0) != 0 && errno == ESRCH) std::filesystem::remove(e.path(), ec);
+  }
   spool_->images_path = (std::filesystem::path(cache_dir_) / ("spool." + std::to_string(::getpid()) + "." +
                                                                std::to_string(reinterpret_cast<std::uintptr_t>(this)) + ".tmp")).string();
   spool_->fd = ::open(spool_->images_path.c_str(), O_RDWR | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);

@@ -1,0 +1,53 @@
+#include "teach_cache_sink.hpp"
+
+#include <dichflow/log.hpp>
+#include <dichflow/msgs/image.hpp>
+#include <dichflow/record/record.hpp>
+
+#include "dich_params.hpp"
+#include "teach_memory_resource.hpp"
+
+namespace dich::stages {
+
+dichflow::StageSpec TeachCacheSink::spec() {
+  dichflow::StageSpec s("dich.teach_cache",
+                        "Teach network: computes the teach difference images while the record is made and, when the run ends, writes the "
+                        "cache dich.teach_memory reads, so the first repeat starts at once");
+  s.sink().input<dichflow::msgs::Image>("image", "the frames as stored in the record: record.writer's `recorded` output");
+  s.required<std::string>("record", "the record being written (record.writer's path)").path();
+  s.param<std::string>("cache_dir", "", "where dich.teach_memory will look; empty = <record>/dich-cache (or ~/.cache when read-only)").path();
+  declare_difference(s);  // the repeat's perception must use the same ones to find this cache (Table 5.1 by default)
+  return s;
+}
+
+void TeachCacheSink::configure(const dichflow::Config& c) {
+  params_ = read_difference(c);
+  record_ = c.get<std::string>("record");
+  cache_dir_ = c.get<std::string>("cache_dir");
+  builder_ = std::make_unique<dich::DifferenceImageBuilder>(params_);
+}
+
+void TeachCacheSink::process(dichflow::ProcessContext& ctx) {
+  const auto& img = ctx.in<dichflow::msgs::Image>("image");
+  if (!writer_) writer_ = std::make_unique<dich::TeachMemoryWriter>(cache_dir_.empty() ? default_cache_dir(record_) : cache_dir_, params_);
+  ++frames_;
+  if (auto J = builder_->push(img.image, img.frame, img.stamp)) writer_->add(*J);
+}
+
+void TeachCacheSink::stop() {
+  if (!writer_) return;  // nothing recorded
+  // The record as it is on disk decides: its identity keys the cache, and its frames must be the ones seen here.
+  const auto reader = dichflow::record::Reader::open(record_);
+  if (reader.size() != frames_) {
+    dichflow::log_warn("dich.teach_cache: " + record_ + " holds " + std::to_string(reader.size()) + " frames but " +
+                       std::to_string(frames_) + " arrived here; no cache written (the repeat computes it at its first start)");
+    writer_.reset();
+    return;
+  }
+  const std::size_t n = writer_->size();
+  const std::string path = writer_->finish(record_identity(record_, reader), reader.size());
+  writer_.reset();
+  dichflow::log_info("dich.teach_cache: " + std::to_string(n) + " teach difference images ready for the repeat (" + path + ")");
+}
+
+}  // namespace dich::stages
