@@ -28,20 +28,23 @@ struct PathRow {
   double x, y;
 };
 
-std::vector<PathRow> read_path(const fs::path& csv) {
+// The rows of a CSV file after its header line, split at commas (the files here never quote).
+std::vector<std::vector<std::string>> csv_rows(const fs::path& csv) {
   std::ifstream in(csv);
   std::string line;
-  std::getline(in, line);  // frame,stamp,x,y,theta
-  std::vector<PathRow> rows;
+  std::getline(in, line);
+  std::vector<std::vector<std::string>> rows;
   while (std::getline(in, line)) {
     std::stringstream ss(line);
-    std::string f, stamp, x, y;
-    std::getline(ss, f, ',');
-    std::getline(ss, stamp, ',');
-    std::getline(ss, x, ',');
-    std::getline(ss, y, ',');
-    rows.push_back({std::stol(f), std::stod(x), std::stod(y)});
+    rows.emplace_back();
+    for (std::string field; std::getline(ss, field, ',');) rows.back().push_back(field);
   }
+  return rows;
+}
+
+std::vector<PathRow> read_path(const fs::path& csv) {
+  std::vector<PathRow> rows;
+  for (const auto& f : csv_rows(csv)) rows.push_back({std::stol(f.at(0)), std::stod(f.at(2)), std::stod(f.at(3))});  // frame,stamp,x,y,theta
   return rows;
 }
 
@@ -119,21 +122,12 @@ TEST_F(OfflineRepeat, PairsASimulatedRepeatRecordWithItsTeachRecord) {
   run("repeat_offline.yaml", {{"teach", (dir / "teach").string()}, {"repeat", (dir / "repeat").string()},
                               {"output", (dir / "global").string()}, {"ground_truth", (dir / "gt.csv").string()},
                               {"initial", "global_search"}, {"repeat.start", "250"}});
-  std::ifstream ev(dir / "global" / "evaluation.csv");
-  std::string line;
-  std::getline(ev, line);  // repeat_index,teach_index,gt_teach_index,pairing_error,...
   int rows = 0, localized = 0, right = 0;
-  while (std::getline(ev, line)) {
-    std::stringstream ss(line);
-    std::string j, teach, gt, err;
-    std::getline(ss, j, ',');
-    std::getline(ss, teach, ',');
-    std::getline(ss, gt, ',');
-    std::getline(ss, err, ',');
+  for (const auto& f : csv_rows(dir / "global" / "evaluation.csv")) {  // repeat_index,teach_index,gt_teach_index,pairing_error,...
     ++rows;
-    if (teach == "nan") continue;
+    if (f.at(1) == "nan") continue;
     ++localized;
-    if (std::abs(std::stod(err)) <= 2.0) ++right;
+    if (std::abs(std::stod(f.at(3))) <= 2.0) ++right;
   }
   std::cout << "global search from repeat frame 250: " << localized << " of " << rows << " images localized, " << right
             << " within 2 teach images\n";
