@@ -87,7 +87,8 @@ stages:
     params: {path: "${output}/commands.csv"}
   report:
     type: dich.report
-    params: {memory: teach_memory, output: "${output}", ground_truth: "${output}/ground_truth.csv", title: sim-repeat}
+    params: {memory: teach_memory, output: "${output}", ground_truth: "${output}/ground_truth.csv",
+             ground_truth_from_run: true, title: sim-repeat}
   route_report:
     type: sim.route_report
     params: {teach: "${teach}-path.csv", output: "${output}", title: sim-repeat}   # -> navigation.yaml

@@ -115,6 +115,9 @@ dichflow::StageSpec ReportSink::spec() {
                        "optional CSV: ground-truth tool (teach_frame,repeat_frame,shift_px,image_width), ranges "
                        "(query_index,first_ref_index,last_ref_index) or simulator (frame,...,teach_frame,...,expected_shift_px); camera frames")
       .path();
+  s.param<bool>("ground_truth_from_run", false,
+                "the ground truth is written by another stage of this graph (the simulator's) and read at the end; "
+                "false: the file must exist when the graph starts");
   s.param<double>("pairing_tolerance", 2.0, "a pairing within this many teach images of the truth counts as correct").min(0).unit("teach images");
   s.param<double>("shift_tolerance", 4.0, "a shift within this many pixels of the truth counts as correct").min(0).unit("J px");
   s.param<std::string>("title", "", "figure title (default: the output directory's name)");
@@ -132,7 +135,10 @@ void ReportSink::configure(const dichflow::Config& c) {
   plots_ = c.get<bool>("plots");
   if (title_.empty()) title_ = fs::path(out_dir_).filename().string();
   // Ground truth written by another stage of the same run (the simulator's) exists only at the end: check
-  // now what can be checked, load it in stop().
+  // now what can be checked, load it in stop(). A file given by the user must be there now, not after the run.
+  if (!gt_file_.empty() && !fs::exists(gt_file_) && !c.get<bool>("ground_truth_from_run"))
+    throw std::runtime_error("ground truth " + gt_file_ + ": no such file (a CSV from graphs/ground_truth.yaml, ranges or the "
+                             "simulator's truth; set ground_truth_from_run: true if a stage of this graph writes it)");
   if (!gt_file_.empty() && fs::exists(gt_file_)) (void)load_route_ground_truth(gt_file_, memory_->params().width);
 }
 

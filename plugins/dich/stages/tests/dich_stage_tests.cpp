@@ -126,6 +126,20 @@ TEST_F(DichStages, RangeGroundTruthScoresTheDistanceToTheRange) {
   EXPECT_NEAR(behind["pairing_mae"], 2.9, 0.2);
 }
 
+TEST_F(DichStages, AMissingGroundTruthFileIsAnErrorBeforeTheRun) {
+  dichflow::testing::GraphHarness h;
+  h.source<Image>("t.frames", repeat(31, 0, 6, 0));
+  h.sink<LocalizationEstimate>("t.estimates");
+  std::string g = graph();
+  const std::string out = "output: " + (dir / "report").string();
+  g.replace(g.find(out), out.size(), out + ", ground_truth: " + (dir / "no-such-gt.csv").string());
+  auto r = h.run_string(g);
+  EXPECT_FALSE(r.ok());
+  EXPECT_NE(r.error.find("ground truth " + (dir / "no-such-gt.csv").string() + ": no such file"), std::string::npos) << r.error;
+  EXPECT_NE(r.error.find("configuration"), std::string::npos) << "refused at start-up, not after the run: " << r.error;
+  EXPECT_FALSE(fs::exists(dir / "report" / "estimates.csv"));
+}
+
 TEST_F(DichStages, LateralOffsetGivesShiftOfTheRightSign) {
   dichflow::testing::GraphHarness h;
   // lateral +20 camera px: content appears 20 px to the right = 10 J px at 160/320.
