@@ -3,8 +3,8 @@
 # width w swept over a simulated route and over the real corridor data, each sweep writing table.csv and the
 # error-vs-variation plots (thesis Figs 5.25, 5.31) into out/extremis/<set>-<experiment>/.
 #   scripts/extremis.sh [build dir=build] [shared data dir=../shared/data]
-# The simulated pair is made once (scripts/sim-pair.sh, out/bench/); the corridor images are imported as records
-# once (out/extremis/corridor-records/). Without the shared data only the simulated sweeps run.
+# The simulated pair is made once (scripts/sim-pair.sh, out/extremis/sim-pair/); the corridor images are
+# imported as records once (out/extremis/corridor-records/). Without the shared data only the simulated sweeps run.
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 build_dir="${1:-build}"
@@ -15,14 +15,28 @@ sweep="$build_dir/bin/dichflow-sweep"
 out="$here/out/extremis"
 values="0,0.1,0.2,0.3,0.4,0.5,0.6,0.7,0.8,0.9"
 
-bash "$here/scripts/sim-pair.sh" "$dichflow" "$here/out/bench"
-sim=(--set teach="$here/out/bench/teach" --set repeat="$here/out/bench/repeat" --set ground_truth="$here/out/bench/gt.csv")
+# The repeat drives the teach line (darker, other sensor noise): its true pairing and shift are exact.
+pair="$out/sim-pair"
+bash "$here/scripts/sim-pair.sh" "$dichflow" "$pair" "1.5,0; 13.5,0"
+sim=(--set teach="$pair/teach" --set repeat="$pair/repeat" --set ground_truth="$pair/gt.csv")
+plots=(--plot pairing_mae --plot pairing_fraction --plot shift_mae --plot shift_fraction)
 echo "== simulated route, contrast"
-"$sweep" "$here/graphs/extremis/contrast.yaml" --vary c=$values --plot pairing_mae --plot pairing_fraction \
+"$sweep" "$here/graphs/extremis/contrast.yaml" --vary c=$values "${plots[@]}" \
   -o "$out/sim-contrast" --title "simulated corridor: contrast reduction" "${sim[@]}"
 echo "== simulated route, occlusion"
-"$sweep" "$here/graphs/extremis/occlusion.yaml" --vary w=$values --plot pairing_mae --plot pairing_fraction \
+"$sweep" "$here/graphs/extremis/occlusion.yaml" --vary w=$values "${plots[@]}" \
   -o "$out/sim-occlusion" --title "simulated corridor: occlusion" "${sim[@]}"
+
+# The benchmark pair: the repeat 0.15 m beside the teach line after a steer-out manoeuvre (pairing truth only:
+# its heading-only shift truth leaves out the parallax of the offset).
+bash "$here/scripts/sim-pair.sh" "$dichflow" "$here/out/bench"
+offset=(--set teach="$here/out/bench/teach" --set repeat="$here/out/bench/repeat" --set ground_truth="$here/out/bench/gt.csv")
+echo "== simulated route 0.15 m beside, contrast"
+"$sweep" "$here/graphs/extremis/contrast.yaml" --vary c=$values --plot pairing_mae --plot pairing_fraction \
+  -o "$out/sim-offset-contrast" --title "simulated corridor, 0.15 m beside: contrast reduction" "${offset[@]}"
+echo "== simulated route 0.15 m beside, occlusion"
+"$sweep" "$here/graphs/extremis/occlusion.yaml" --vary w=$values --plot pairing_mae --plot pairing_fraction \
+  -o "$out/sim-offset-occlusion" --title "simulated corridor, 0.15 m beside: occlusion" "${offset[@]}"
 
 corridor="$data/corridor"
 if [ ! -d "$corridor/ref" ]; then
