@@ -265,3 +265,26 @@ TEST_F(Cli, UsageErrorsExit2) {
 }
 
 }  // namespace
+
+// Every graph file this repository ships validates (`dichflow check`), once the variables it leaves to the user
+// are given: a renamed parameter or port in a plugin must not leave a broken graph behind. Include-only
+// subgraphs (graphs/dich/perception.yaml) are checked through the graphs that include them.
+TEST_F(Cli, EveryShippedGraphChecks) {
+  const fs::path graphs = fs::path(DICHFLOW_SOURCE_DIR) / "graphs";
+  int checked = 0;
+  for (const auto& e : fs::recursive_directory_iterator(graphs)) {
+    if (e.path().extension() != ".yaml" || e.path().parent_path().filename() == "dich") continue;
+    std::vector<std::string> args{"check", e.path().string()};
+    Result r = run(args);
+    // Variables without a default ("variable 'X' has no value"): give each a placeholder and check again.
+    for (std::size_t at = 0; (at = r.err.find("variable '", at)) != std::string::npos;) {
+      const std::size_t name = at + 10, end = r.err.find('\'', name);
+      if (r.err.compare(end, 14, "' has no value") == 0) args.insert(args.end(), {"--set", r.err.substr(name, end - name) + "=placeholder"});
+      at = end;
+    }
+    if (args.size() > 2) r = run(args);
+    EXPECT_EQ(r.rc, 0) << e.path() << "\n" << r.err;
+    ++checked;
+  }
+  EXPECT_GE(checked, 14);
+}
