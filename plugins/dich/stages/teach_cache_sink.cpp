@@ -27,27 +27,40 @@ void TeachCacheSink::configure(const dichflow::Config& c) {
   builder_ = std::make_unique<dich::DifferenceImageBuilder>(params_);
 }
 
+// The cache only saves the first repeat some seconds: a problem with it (a full disk...) is a warning, and never
+// stops the teach run that is recording the route.
+void TeachCacheSink::give_up(const std::string& why) {
+  dichflow::log_warn("dich.teach_cache: " + why + "; no cache written (the repeat computes it at its first start)");
+  writer_.reset();
+  failed_ = true;
+}
+
 void TeachCacheSink::process(dichflow::ProcessContext& ctx) {
+  if (failed_) return;
   const auto& img = ctx.in<dichflow::msgs::Image>("image");
-  if (!writer_) writer_ = std::make_unique<dich::TeachMemoryWriter>(cache_dir_.empty() ? default_cache_dir(record_) : cache_dir_, params_);
-  ++frames_;
-  if (auto J = builder_->push(img.image, img.frame, img.stamp)) writer_->add(*J);
+  try {
+    if (!writer_) writer_ = std::make_unique<dich::TeachMemoryWriter>(cache_dir_.empty() ? default_cache_dir(record_) : cache_dir_, params_);
+    ++frames_;
+    if (auto J = builder_->push(img.image, img.frame, img.stamp)) writer_->add(*J);
+  } catch (const std::exception& e) {
+    give_up(e.what());
+  }
 }
 
 void TeachCacheSink::stop() {
-  if (!writer_) return;  // nothing recorded
-  // The record as it is on disk decides: its identity keys the cache, and its frames must be the ones seen here.
-  const auto reader = dichflow::record::Reader::open(record_);
-  if (reader.size() != frames_) {
-    dichflow::log_warn("dich.teach_cache: " + record_ + " holds " + std::to_string(reader.size()) + " frames but " +
-                       std::to_string(frames_) + " arrived here; no cache written (the repeat computes it at its first start)");
+  if (!writer_) return;  // nothing recorded, or given up
+  try {
+    // The record as it is on disk decides: its identity keys the cache, and its frames must be the ones seen here.
+    const auto reader = dichflow::record::Reader::open(record_);
+    if (reader.size() != frames_)
+      return give_up(record_ + " holds " + std::to_string(reader.size()) + " frames but " + std::to_string(frames_) + " arrived here");
+    const std::size_t n = writer_->size();
+    const std::string path = writer_->finish(record_identity(record_, reader), reader.size());
     writer_.reset();
-    return;
+    dichflow::log_info("dich.teach_cache: " + std::to_string(n) + " teach difference images ready for the repeat (" + path + ")");
+  } catch (const std::exception& e) {
+    give_up(e.what());
   }
-  const std::size_t n = writer_->size();
-  const std::string path = writer_->finish(record_identity(record_, reader), reader.size());
-  writer_.reset();
-  dichflow::log_info("dich.teach_cache: " + std::to_string(n) + " teach difference images ready for the repeat (" + path + ")");
 }
 
 }  // namespace dich::stages

@@ -22,11 +22,14 @@ class TeachCacheSink : public dichflow::Stage {
   void stop() override;
 
  private:
+  void give_up(const std::string& why);
+
   dich::DifferenceParams params_;
   std::string record_, cache_dir_;
   std::unique_ptr<dich::DifferenceImageBuilder> builder_;
   std::unique_ptr<dich::TeachMemoryWriter> writer_;  // made with the first frame, when the record exists
   std::uint64_t frames_ = 0;
+  bool failed_ = false;
 };
 
 }  // namespace dich::stages

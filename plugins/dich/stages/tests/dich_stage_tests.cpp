@@ -140,6 +140,29 @@ TEST_F(DichStages, AMissingGroundTruthFileIsAnErrorBeforeTheRun) {
   EXPECT_FALSE(fs::exists(dir / "report" / "estimates.csv"));
 }
 
+// The teach network's cache: written beside the record when the run ends; a cache that cannot be written is a
+// warning, never a failed teach run.
+TEST_F(DichStages, TeachCacheIsWrittenAndItsProblemsNeverStopTheTeachRun) {
+  auto teach_run = [&](const std::string& record, const std::string& cache_dir) {
+    dichflow::testing::GraphHarness h;
+    h.source<Image>("t.frames", repeat(31, 0, 6, 0));
+    return h.run_string("stages:\n  frames: {type: t.frames}\n  rec: {type: record.writer, params: {path: " + record +
+                        "}}\n  cache: {type: dich.teach_cache, params: {record: " + record + ", cache_dir: '" + cache_dir +
+                        "', tau: 5, width: 160, height: 120}}\nconnections: [frames.out -> rec.image, rec.recorded -> cache.image]\n");
+  };
+  const std::string good = (dir / "rec_good").string();
+  auto r = teach_run(good, "");
+  ASSERT_TRUE(r.ok()) << r.error;
+  std::size_t caches = 0;
+  for (auto& e : fs::directory_iterator(dir / "rec_good" / "dich-cache")) caches += e.path().extension() == ".bin";
+  EXPECT_EQ(caches, 1u);
+
+  const std::string bad = (dir / "rec_bad").string();
+  r = teach_run(bad, "/proc/self/no-cache-here");
+  EXPECT_TRUE(r.ok()) << "a cache problem must not fail the teach run: " << r.error;
+  EXPECT_TRUE(fs::exists(dir / "rec_bad" / "record.yaml"));
+}
+
 TEST_F(DichStages, LateralOffsetGivesShiftOfTheRightSign) {
   dichflow::testing::GraphHarness h;
   // lateral +20 camera px: content appears 20 px to the right = 10 J px at 160/320.
