@@ -2,10 +2,13 @@
 #include "localization_stages.hpp"
 
 #include <algorithm>
+#include <iomanip>
+#include <sstream>
 #include <tuple>
 
 #include <opencv2/imgproc.hpp>
 
+#include <dichflow/log.hpp>
 #include <dichflow/msgs/image.hpp>
 #include <dichflow/msgs/route.hpp>
 
@@ -99,9 +102,35 @@ void PairingStage::process(ProcessContext& ctx) {
   }
   dich::msg::Pairing out;
   out.result = tracker_->push(in.difference->j);
+  report_status(out.result);
   out.repeat = in.difference;
   out.teach_count = static_cast<std::int64_t>(memory_->memory()->size());
   ctx.out("pairing", std::move(out));
+}
+
+void PairingStage::report_status(const dich::PairingResult& r) {
+  using dich::PairingStatus;
+  const std::string at = "repeat image " + std::to_string(r.repeat_index);
+  auto fixed = [](double v, int digits) {
+    std::ostringstream o;
+    o << std::fixed << std::setprecision(digits) << v;
+    return o.str();
+  };
+  if (r.status == PairingStatus::searching && r.global_search_ran && !said_searching_) {
+    said_searching_ = true;
+    dichflow::log_info("dich.pairing: global search not sure yet at " + at + " (confidence " + fixed(r.confidence, 2) + " < " +
+                       fixed(pairing_.global.min_confidence, 2) + "); searching again with every new image");
+  }
+  if (r.status != last_status_) {
+    const std::string where = "teach image " + std::to_string(r.teach_index) + " (m " + fixed(r.m, 3) + ", b " + fixed(r.b, 1) + ")";
+    if (r.status == PairingStatus::tracking && last_status_ == PairingStatus::searching)
+      dichflow::log_info("dich.pairing: global search found the place at " + at + ": " + where + ", confidence " + fixed(r.confidence, 2));
+    else if (r.status == PairingStatus::tracking && last_status_ == PairingStatus::lost)
+      dichflow::log_info("dich.pairing: tracking again at " + at + ": " + where);
+    else if (r.status == PairingStatus::lost)
+      dichflow::log_warn("dich.pairing: lost at " + at + " (no consensus in the similarity map); extrapolating the trend from " + where);
+  }
+  last_status_ = r.status;
 }
 
 // ---------------------------------------------------------------------------------------------------------

@@ -46,6 +46,10 @@ class PairingStage : public dichflow::Stage {
   dich::SimilarityParams similarity_;
   dich::PairingParams pairing_;
   std::unique_ptr<dich::PairingTracker> tracker_;
+  // Status changes are logged (found, lost, tracking again), never every image.
+  dich::PairingStatus last_status_ = dich::PairingStatus::warming_up;
+  bool said_searching_ = false;
+  void report_status(const dich::PairingResult& r);
 };
 
 class ShiftStage : public dichflow::Stage {
