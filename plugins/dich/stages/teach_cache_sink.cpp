@@ -40,7 +40,7 @@ void TeachCacheSink::process(dichflow::ProcessContext& ctx) {
   const auto& img = ctx.in<dichflow::msgs::Image>("image");
   try {
     if (!writer_) writer_ = std::make_unique<dich::TeachMemoryWriter>(cache_dir_.empty() ? default_cache_dir(record_) : cache_dir_, params_);
-    ++frames_;
+    frame_numbers_.push_back(img.frame);
     if (auto J = builder_->push(img.image, img.frame, img.stamp)) writer_->add(*J);
   } catch (const std::exception& e) {
     give_up(e.what());
@@ -52,8 +52,13 @@ void TeachCacheSink::stop() {
   try {
     // The record as it is on disk decides: its identity keys the cache, and its frames must be the ones seen here.
     const auto reader = dichflow::record::Reader::open(record_);
-    if (reader.size() != frames_)
-      return give_up(record_ + " holds " + std::to_string(reader.size()) + " frames but " + std::to_string(frames_) + " arrived here");
+    if (reader.size() != frame_numbers_.size())
+      return give_up(record_ + " holds " + std::to_string(reader.size()) + " frames but " + std::to_string(frame_numbers_.size()) +
+                     " arrived here");
+    for (std::size_t i = 0; i < reader.size(); ++i)
+      if (reader.row(i).frame_number != static_cast<std::int64_t>(frame_numbers_[i]))
+        return give_up(record_ + " frame " + std::to_string(i) + " is camera frame " + std::to_string(reader.row(i).frame_number) +
+                       ", but " + std::to_string(frame_numbers_[i]) + " arrived here (is `record` the path the writer writes?)");
     const std::size_t n = writer_->size();
     const std::string path = writer_->finish(record_identity(record_, reader), reader.size());
     writer_.reset();

@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include <dichflow/stage.hpp>
 
@@ -28,7 +29,7 @@ class TeachCacheSink : public dichflow::Stage {
   std::string record_, cache_dir_;
   std::unique_ptr<dich::DifferenceImageBuilder> builder_;
   std::unique_ptr<dich::TeachMemoryWriter> writer_;  // made with the first frame, when the record exists
-  std::uint64_t frames_ = 0;
+  std::vector<std::uint64_t> frame_numbers_;  // of the frames seen, checked against the record at the end
   bool failed_ = false;
 };
 

@@ -161,6 +161,16 @@ TEST_F(DichStages, TeachCacheIsWrittenAndItsProblemsNeverStopTheTeachRun) {
   r = teach_run(bad, "/proc/self/no-cache-here");
   EXPECT_TRUE(r.ok()) << "a cache problem must not fail the teach run: " << r.error;
   EXPECT_TRUE(fs::exists(dir / "rec_bad" / "record.yaml"));
+
+  // `record` naming another record than the writer's: the frames do not match it, so no cache is written for it.
+  fs::remove_all(dir / "rec_good" / "dich-cache");
+  dichflow::testing::GraphHarness h;
+  h.source<Image>("t.frames", repeat(26, 0, 6, 0));
+  r = h.run_string("stages:\n  frames: {type: t.frames}\n  rec: {type: record.writer, params: {path: " + (dir / "rec_other").string() +
+                   "}}\n  cache: {type: dich.teach_cache, params: {record: " + good + ", cache_dir: " + (dir / "wrong-cache").string() +
+                   ", tau: 5, width: 160, height: 120}}\nconnections: [frames.out -> rec.image, rec.recorded -> cache.image]\n");
+  EXPECT_TRUE(r.ok()) << r.error;
+  EXPECT_TRUE(fs::is_empty(dir / "wrong-cache")) << "a cache keyed to a record whose frames it was not made from";
 }
 
 TEST_F(DichStages, LateralOffsetGivesShiftOfTheRightSign) {
