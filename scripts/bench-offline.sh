@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Offline repeat benchmark (docs/performance.md): makes a 1200-frame 640x480 simulated teach/repeat pair once
 # (out/bench/, scripts/sim-pair.sh), then times graphs/repeat_offline.yaml on it with /usr/bin/time:
-# the first run after clearing the plugin types cache, warm runs, and a run with a cold teach cache.
+# the first run after clearing the plugin types cache, warm runs, and a run without the teach difference-image
+# cache (as for an imported record; the teach graphs write it while recording).
 #   scripts/bench-offline.sh [build dir=build] [warm runs=3]
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -30,4 +31,4 @@ echo "== graphs/repeat_offline.yaml, $frames repeat frames ($(nproc) cores, load
 run "first run (cold plugin cache)"
 for i in $(seq "$runs"); do run "warm run $i"; done
 rm -rf "$bench/teach/dich-cache"
-run "cold teach cache"
+run "teach record without its cache"
