@@ -5,9 +5,8 @@
 # cache (as for an imported record; the teach graphs write it while recording).
 #   scripts/bench-offline.sh [build dir=build] [warm runs=3]
 set -euo pipefail
-here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-build_dir="${1:-build}"
-case "$build_dir" in /*) ;; *) build_dir="$here/$build_dir" ;; esac
+source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
+build_dir="$(build_dir_of "${1:-}")"
 runs="${2:-3}"
 dichflow="$build_dir/bin/dichflow"
 bench="$here/out/bench"

@@ -6,9 +6,8 @@
 # The simulated pair is made once (scripts/sim-pair.sh, out/extremis/sim-pair/); the corridor images are
 # imported as records once (out/extremis/corridor-records/). Without the shared data only the simulated sweeps run.
 set -euo pipefail
-here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-build_dir="${1:-build}"
-case "$build_dir" in /*) ;; *) build_dir="$here/$build_dir" ;; esac
+source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
+build_dir="$(build_dir_of "${1:-}")"
 data="${2:-$here/../shared/data}"
 dichflow="$build_dir/bin/dichflow"
 sweep="$build_dir/bin/dichflow-sweep"

@@ -4,9 +4,8 @@
 # steering. The simulated graphs are their own files (graphs/sim/): nothing here falls back from a robot.
 #   scripts/main-job.sh [build dir=build] [output dir=out/main-job]
 set -euo pipefail
-here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-build_dir="${1:-build}"
-case "$build_dir" in /*) ;; *) build_dir="$here/$build_dir" ;; esac
+source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
+build_dir="$(build_dir_of "${1:-}")"
 out="${2:-$here/out/main-job}"
 mkdir -p "$out"
 out="$(cd "$out" && pwd)"
