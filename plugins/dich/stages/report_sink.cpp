@@ -44,7 +44,7 @@ double to_number(const std::string& s, const std::string& file, int line) {
 
 }  // namespace
 
-std::vector<GroundTruthRow> load_route_ground_truth(const std::string& file, int j_width) {
+std::vector<GroundTruthRow> load_route_ground_truth(const std::string& file, int j_width, std::string* shift_truth) {
   std::ifstream in(file);
   if (!in) throw std::runtime_error("cannot open ground truth " + file + (fs::exists(file) ? " (permissions?)" : ": no such file"));
   std::string header;
@@ -77,6 +77,7 @@ std::vector<GroundTruthRow> load_route_ground_truth(const std::string& file, int
                              "'; expected teach_frame,repeat_frame,shift_px,image_width (ground-truth tool), "
                              "query_index,first_ref_index,last_ref_index (ranges), or frame,...,teach_frame,...,expected_shift_px (simulator)");
   }
+  if (shift_truth) *shift_truth = c_shift < 0 ? "" : kind == Tool ? "given" : "heading only";
   std::vector<GroundTruthRow> rows;
   std::string line;
   int n = 1;
@@ -255,7 +256,7 @@ ReportSummary ReportSink::summarize() const {
 }
 
 void ReportSink::attach_truth() {
-  gt_ = load_route_ground_truth(gt_file_, memory_->params().width);
+  gt_ = load_route_ground_truth(gt_file_, memory_->params().width, &shift_truth_);
   std::ofstream ev(fs::path(out_dir_) / "evaluation.csv");
   ev << "repeat_index,teach_index,gt_teach_index,pairing_error,shift_px,gt_shift_px,shift_error\n" << std::setprecision(6);
   for (auto& row : rows_) {
@@ -303,7 +304,8 @@ void ReportSink::stop() {
     y << "pairing_correct: " << m.pairing_correct << "\npairing_fraction: " << m.pairing_fraction << "\n";
     if (m.pairing_evaluated) y << "pairing_mae: " << m.pairing_mae << "\n";
     if (m.shift_evaluated)
-      y << "shift_tolerance: " << shift_tol_ << "\nshift_mae: " << m.shift_mae << "\nshift_fraction: " << m.shift_fraction << "\n";
+      y << "shift_truth: " << shift_truth_ << (shift_truth_ == "heading only" ? "   # leaves out the parallax of a lateral offset" : "")
+        << "\nshift_tolerance: " << shift_tol_ << "\nshift_mae: " << m.shift_mae << "\nshift_fraction: " << m.shift_fraction << "\n";
   }
   std::ofstream(fs::path(out_dir_) / "summary.yaml") << y.str();
   std::string one_line = "dich.report: " + std::to_string(m.repeat_images) + " repeat images, " + std::to_string(m.localized) + " localized";
@@ -315,7 +317,7 @@ void ReportSink::stop() {
     else
       o << "within " << pair_tol_ << ": " << m.pairing_fraction;
     if (m.pairing_evaluated) o << " (MAE " << m.pairing_mae << " images)";
-    if (m.shift_evaluated) o << "; shift MAE " << m.shift_mae << " px";
+    if (m.shift_evaluated) o << "; shift MAE " << m.shift_mae << " px" << (shift_truth_ == "heading only" ? " (against a heading-only truth)" : "");
     one_line += o.str();
   }
   dichflow::log_info(one_line + " -> " + out_dir_);

@@ -20,7 +20,9 @@ struct GroundTruthRow {
   bool range = false;
   std::optional<double> shift;  // J pixels
 };
-std::vector<GroundTruthRow> load_route_ground_truth(const std::string& file, int j_width);
+// What a ground-truth file's shift column means (for the summary): "given" (the ground-truth tool's format) or
+// "heading only" (the simulator's: it leaves out the parallax of a lateral offset); "" = no shift column.
+std::vector<GroundTruthRow> load_route_ground_truth(const std::string& file, int j_width, std::string* shift_truth = nullptr);
 
 struct ReportSummary {
   std::size_t repeat_images = 0, localized = 0, lost = 0, with_truth = 0;
@@ -55,6 +57,7 @@ class ReportSink : public dichflow::Stage {
 
   std::shared_ptr<TeachMemoryResource> memory_;
   std::string out_dir_, gt_file_, title_;
+  std::string shift_truth_;  // load_route_ground_truth's kind of shift truth
   double pair_tol_ = 2, shift_tol_ = 4;
   bool plots_ = true;
   std::vector<GroundTruthRow> gt_;
