@@ -1,5 +1,6 @@
 # Teach run on the robot (thesis 4.2.1): drive with the keyboard, record the route as a teach record. Frames
-# are kept only while the robot moves; each carries the command in force and the odometry.
+# are kept only while the robot moves; each carries the command in force and the odometry. When the run ends,
+# dich.teach_cache leaves the record's difference images beside it, so the repeat starts at once.
 #
 #   ypspur-coordinator -p ROBOT.param &            # see plugins/tfrog/README.md
 #   build/bin/dichflow run graphs/teach.yaml --set record=records/corridor-teach
