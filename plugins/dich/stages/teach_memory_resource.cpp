@@ -85,7 +85,8 @@ void TeachMemoryResource::configure(const dichflow::Config& c) {
     seq = std::move(r);
   }
   else if (fs::is_directory(source_, ec)) seq = std::make_unique<dich::ImageFolderSequence>(source_, c.get<double>("fps"));
-  else throw std::runtime_error(source_ + " is neither a teach record (no record.yaml) nor a folder of images");
+  else throw std::runtime_error(source_ + " is neither a teach record (no record.yaml) nor a folder of images (a video file? import it "
+                                "as a record first: dichflow run graphs/tools/import_video.yaml --set input=" + source_ + " --set output=RECORD)");
   if (seq->size() < static_cast<size_t>(params_.tau) + 1)
     throw std::runtime_error("teach record " + source_ + " has " + std::to_string(seq->size()) + " frames; at least tau + 1 = " +
                              std::to_string(params_.tau + 1) + " are needed for one difference image");

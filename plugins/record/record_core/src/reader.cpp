@@ -243,7 +243,13 @@ Reader::~Reader() = default;
 Reader Reader::open(const std::string& dir, const OpenOptions& options) {
   std::error_code ec;
   if (!fs::is_directory(dir, ec)) {
-    throw RecordError(ErrorKind::MissingFile, "record '" + dir + "' does not exist or is not a directory");
+    // A video or image file given where a record is expected is a common slip: say how to make a record of it.
+    const bool is_file = fs::is_regular_file(dir, ec);
+    throw RecordError(ErrorKind::MissingFile,
+                      "record '" + dir + "' " + (is_file ? "is a file, not a record directory" : "does not exist or is not a directory") +
+                          (is_file ? " (a video? import it first: dichflow run graphs/tools/import_video.yaml --set input=" + dir +
+                                         " --set output=RECORD)"
+                                   : ""));
   }
   auto impl = std::make_unique<Impl>();
   Impl& s = *impl;
