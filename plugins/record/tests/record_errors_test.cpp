@@ -63,6 +63,9 @@ void flip_byte(const std::string& path, std::size_t offset) {
 TEST(RecordErrors, MissingDirectory) {
   TempDir tmp;
   expect_open_error(tmp / "nothing-here", ErrorKind::MissingFile, "does not exist");
+  // A video given instead of a record: the message says how to make a record of it.
+  std::ofstream(tmp / "clip.mp4") << "not a record";
+  expect_open_error(tmp / "clip.mp4", ErrorKind::MissingFile, "is a file, not a record directory (a video? import it first: dichflow run graphs/tools/import_video.yaml");
 }
 
 TEST(RecordErrors, MissingFiles) {
