@@ -102,7 +102,12 @@ TEST(Similarity, NeighbourhoodNccEqualsDirectFormula) {
 // odd number of offset rows), both border modes, and values > 127 (the int8 path must step aside).
 TEST(Similarity, IntegerKernelsEqualFloatReference) {
   std::mt19937 rng(24);
-  std::printf("NCC kernel on this CPU: %d (1 float, 2 avx2, 3 vnni512)\n", static_cast<int>(resolve_kernel(NccKernel::automatic)));
+  std::printf("NCC kernel on this CPU: %d (1 float, 2 avx2, 3 vnni512, 4 avxvnni)\n", static_cast<int>(resolve_kernel(NccKernel::automatic)));
+  // Each kernel this CPU has is really the one run below (a fallback would compare the reference with itself).
+  __builtin_cpu_init();
+  if (__builtin_cpu_supports("avx2")) EXPECT_EQ(resolve_kernel(NccKernel::avx2), NccKernel::avx2);
+  if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("avxvnni")) EXPECT_EQ(resolve_kernel(NccKernel::avxvnni), NccKernel::avxvnni);
+  if (__builtin_cpu_supports("avx512vnni") && __builtin_cpu_supports("avx512vbmi")) EXPECT_EQ(resolve_kernel(NccKernel::vnni512), NccKernel::vnni512);
   struct Case {
     int w, h, density, maxv, alpha, beta;
   };
@@ -119,8 +124,9 @@ TEST(Similarity, IntegerKernelsEqualFloatReference) {
     const TeachFeatures tf_float(teach, ap.side(), c.beta, NccKernel::float_simd);
     const TeachFeatures tf_avx2(teach, ap.side(), c.beta, NccKernel::avx2);
     const TeachFeatures tf_vnni(teach, ap.side(), c.beta, NccKernel::vnni512);
+    const TeachFeatures tf_avxvnni(teach, ap.side(), c.beta, NccKernel::avxvnni);
     auto features_for = [&](NccKernel k) -> const TeachFeatures& {
-      return k == NccKernel::avx2 ? tf_avx2 : k == NccKernel::vnni512 ? tf_vnni : tf;
+      return k == NccKernel::avx2 ? tf_avx2 : k == NccKernel::vnni512 ? tf_vnni : k == NccKernel::avxvnni ? tf_avxvnni : tf;
     };
     const RepeatFeatures rf = make_repeat_features(repeat, ap);
     ASSERT_FALSE(rf.templates.empty());
@@ -132,7 +138,7 @@ TEST(Similarity, IntegerKernelsEqualFloatReference) {
     for (size_t k = 0; k < rf.templates.size(); ++k)
       for (auto border : {BorderMode::zero_pad, BorderMode::clip}) {
         neighbourhood_ncc(tf_float, rf, k, border, ref.data(), NccKernel::float_simd);
-        for (auto kernel : {NccKernel::avx2, NccKernel::vnni512, NccKernel::automatic}) {
+        for (auto kernel : {NccKernel::avx2, NccKernel::avxvnni, NccKernel::vnni512, NccKernel::automatic}) {
           neighbourhood_ncc(features_for(kernel), rf, k, border, got.data(), kernel);
           for (int o = 0; o < nd * nd; ++o) {
             if (std::isnan(ref[o])) {

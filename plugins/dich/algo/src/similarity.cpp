@@ -244,6 +244,88 @@ void cross_terms_avx2(const std::uint8_t* bytes, size_t bs, int u, int v, int nd
   }
 }
 
+// AVX-VNNI (256-bit vpdpbusd: Intel Alder Lake and later, AMD Zen 5 -- the laptops without AVX-512): the AVX2
+// kernel's loads (16 bytes broadcast to both halves, vpshufb into 8 lanes of 4 consecutive bytes) with the
+// VNNI kernel's exact int32 multiply-accumulate and its run order, each teach row loaded once per run and
+// multiplied with every template word that meets it. Four offset rows x 16 offsets per pass: 8 accumulators,
+// up to 4 template words and the lane table fit the 16 ymm registers.
+template <int K, int DY>
+__attribute__((target("avx2,avxvnni"), always_inline)) inline void avxvnni_add_runs(
+    __m256i (&a)[DY][2], const std::uint8_t* __restrict base, size_t bs, const QuadRun* __restrict runs, size_t n,
+    __m256i lanes) {
+  for (size_t k = 0; k < n; ++k) {
+    __m256i w[K];
+#pragma GCC unroll 4
+    for (int i = 0; i < K; ++i) w[i] = _mm256_set1_epi32(static_cast<int>(runs[k].value[i]));
+    const std::uint8_t* b = base + static_cast<size_t>(runs[k].row) * bs + 4 * runs[k].quad;
+#pragma GCC unroll 8
+    for (int d = 0; d < DY + K - 1; ++d) {
+#pragma GCC unroll 2
+      for (int h = 0; h < 2; ++h) {
+        const __m256i raw = _mm256_broadcastsi128_si256(_mm_loadu_si128(reinterpret_cast<const __m128i*>(b + d * bs + h * 8)));
+        const __m256i x = _mm256_shuffle_epi8(raw, lanes);
+#pragma GCC unroll 4
+        for (int i = 0; i < K; ++i) {
+          const int dd = d - i;  // template row r+i meets teach row r+d at offset row dd
+          if (dd < 0 || dd >= DY) continue;
+          a[dd][h] = _mm256_dpbusd_avx_epi32(a[dd][h], x, w[i]);
+        }
+      }
+    }
+  }
+}
+
+__attribute__((target("avx2,avxvnni")))
+void cross_terms_avxvnni(const std::uint8_t* bytes, size_t bs, int u, int v, int nd, int n16, const TemplateRuns& tr,
+                         std::int32_t* __restrict out) {
+  constexpr int DY = 4;
+  const size_t ow = static_cast<size_t>(n16) * 16;
+  const __m256i lanes = _mm256_load_si256(reinterpret_cast<const __m256i*>(kLaneTables.avx2));
+  for (int dy0 = 0; dy0 < nd; dy0 += DY) {
+    for (int ch = 0; ch < n16; ++ch) {
+      __m256i a[DY][2];
+      for (auto& x : a) x[0] = x[1] = _mm256_setzero_si256();
+      const std::uint8_t* base = bytes + static_cast<size_t>(u + dy0) * bs + v + ch * 16;
+      avxvnni_add_runs<4, DY>(a, base, bs, tr.run[3], tr.count[3], lanes);
+      avxvnni_add_runs<3, DY>(a, base, bs, tr.run[2], tr.count[2], lanes);
+      avxvnni_add_runs<2, DY>(a, base, bs, tr.run[1], tr.count[1], lanes);
+      avxvnni_add_runs<1, DY>(a, base, bs, tr.run[0], tr.count[0], lanes);
+      for (int d = 0; d < DY; ++d) {
+        std::int32_t* o = out + static_cast<size_t>(dy0 + d) * ow + ch * 16;
+        _mm256_storeu_si256(reinterpret_cast<__m256i*>(o), a[d][0]);
+        _mm256_storeu_si256(reinterpret_cast<__m256i*>(o + 8), a[d][1]);
+      }
+    }
+  }
+}
+
+// The fused epilogue of best_ncc_avx512 below on 8 offsets per step, for the AVX2 and AVX-VNNI kernels.
+__attribute__((target("avx2,fma")))
+float best_ncc_avx2(const std::int32_t* __restrict cross, size_t ow, const float* __restrict ws,
+                    const float* __restrict wi, size_t wstride, int dy0, int dy1, int dx0, int dx1, float mean,
+                    float inv_t) {
+  const __m256 minus_inf = _mm256_set1_ps(-std::numeric_limits<float>::infinity());
+  __m256 best = minus_inf;
+  const __m256 vm = _mm256_set1_ps(mean), vt = _mm256_set1_ps(inv_t);
+  const __m256i lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+  for (int dy = dy0; dy < dy1; ++dy) {
+    const std::int32_t* c = cross + static_cast<size_t>(dy) * ow;
+    const float* s = ws + static_cast<size_t>(dy) * wstride;
+    const float* w = wi + static_cast<size_t>(dy) * wstride;
+    for (int x = dx0; x < dx1; x += 8) {
+      const __m256i m = _mm256_cmpgt_epi32(_mm256_set1_epi32(dx1 - x), lane);  // lanes x ... dx1-1
+      const __m256 a = _mm256_cvtepi32_ps(_mm256_maskload_epi32(c + x, m));
+      const __m256 num = _mm256_fnmadd_ps(vm, _mm256_maskload_ps(s + x, m), a);
+      const __m256 v = _mm256_mul_ps(_mm256_mul_ps(num, vt), _mm256_maskload_ps(w + x, m));
+      best = _mm256_max_ps(best, _mm256_blendv_ps(minus_inf, v, _mm256_castsi256_ps(m)));
+    }
+  }
+  __m128 b = _mm_max_ps(_mm256_castps256_ps128(best), _mm256_extractf128_ps(best, 1));
+  b = _mm_max_ps(b, _mm_movehl_ps(b, b));
+  b = _mm_max_ss(b, _mm_shuffle_ps(b, b, 1));
+  return _mm_cvtss_f32(b);
+}
+
 // max over the valid offsets of (cross - mean_t * window_sum) * inv_t * window_inv, straight from the int32
 // cross terms (rows of ow offsets), 16 offsets per step; -inf when no offset is valid.
 __attribute__((target("avx512f,avx512bw,avx512vnni")))
@@ -272,6 +354,7 @@ NccKernel detect_kernel() {
   __builtin_cpu_init();
   if (__builtin_cpu_supports("avx512vnni") && __builtin_cpu_supports("avx512bw") && __builtin_cpu_supports("avx512vbmi"))
     return NccKernel::vnni512;
+  if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("avxvnni")) return NccKernel::avxvnni;
   if (__builtin_cpu_supports("avx2")) return NccKernel::avx2;
   return NccKernel::float_simd;
 }
@@ -331,6 +414,8 @@ bool compute_cross_int(const TeachFeatures& t, const RepeatFeatures& rf, size_t 
     }
     if (kernel == NccKernel::vnni512)
       cross_terms_vnni512(t.bytes_.data(), t.bytes_stride_, tp.roi.row, tp.roi.col, ks.nd, n16, tr, iacc.data());
+    else if (kernel == NccKernel::avxvnni)
+      cross_terms_avxvnni(t.bytes_.data(), t.bytes_stride_, tp.roi.row, tp.roi.col, ks.nd, n16, tr, iacc.data());
     else
       cross_terms_avx2(t.bytes_.data(), t.bytes_stride_, tp.roi.row, tp.roi.col, ks.nd, n16, tr,
                        int16_group(t.max_value_, tp.max_value), iacc.data());
@@ -538,7 +623,9 @@ size_t TeachFeatures::bytes() const {
 NccKernel resolve_kernel(NccKernel requested) {
   static const NccKernel best = detect_kernel();
   if (requested == NccKernel::automatic) return best;
-  if (requested == NccKernel::vnni512 && best != NccKernel::vnni512) return resolve_kernel(NccKernel::avx2);
+  static const bool has_avxvnni = best == NccKernel::vnni512 ? __builtin_cpu_supports("avxvnni") : best == NccKernel::avxvnni;
+  if (requested == NccKernel::vnni512 && best != NccKernel::vnni512) return resolve_kernel(NccKernel::avxvnni);
+  if (requested == NccKernel::avxvnni && !has_avxvnni) return resolve_kernel(NccKernel::avx2);
   if (requested == NccKernel::avx2 && best == NccKernel::float_simd) return NccKernel::float_simd;
   return requested;
 }
@@ -565,7 +652,7 @@ float aroi_similarity(const TeachFeatures& teach, const RepeatFeatures& repeat, 
   if (rows_empty(teach.row_mask_.data(), teach.mask_words_, tp.roi.row, span, tp.roi.col, tp.roi.col + span))
     return 0.0f;
   kernel = resolve_kernel(kernel);
-  if (kernel == NccKernel::vnni512) {
+  if (kernel != NccKernel::float_simd) {
     thread_local std::vector<std::int32_t> iacc;
     if (compute_cross_int(teach, repeat, k, ks, kernel, iacc)) {
       // Fused vector epilogue (the scalar one below cost as much as the cross terms themselves).
@@ -578,10 +665,10 @@ float aroi_similarity(const TeachFeatures& teach, const RepeatFeatures& repeat, 
         dx1 = std::min(ks.nd, teach.cols_ - l - v + beta + 1);
       }
       const size_t w = static_cast<size_t>(u) * teach.window_stride_ + v;
-      const float best = best_ncc_avx512(iacc.data(), static_cast<size_t>(ks.n_chunks) * kLanes,
-                                         teach.window_sum_.data() + w, teach.window_inv_.data() + w,
-                                         teach.window_stride_, dy0, dy1, dx0, dx1, static_cast<float>(tp.mean),
-                                         static_cast<float>(tp.inv_norm));
+      const auto epilogue = kernel == NccKernel::vnni512 ? best_ncc_avx512 : best_ncc_avx2;
+      const float best = epilogue(iacc.data(), static_cast<size_t>(ks.n_chunks) * kLanes, teach.window_sum_.data() + w,
+                                  teach.window_inv_.data() + w, teach.window_stride_, dy0, dy1, dx0, dx1,
+                                  static_cast<float>(tp.mean), static_cast<float>(tp.inv_norm));
       return std::isfinite(best) ? best : 0.0f;
     }
   }

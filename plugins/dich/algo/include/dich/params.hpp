@@ -103,10 +103,11 @@ enum class BorderMode {
 /// Which implementation computes the aROI cross terms. All give the same S: the integer kernels are exact, and
 /// the float one is exact too while sums stay below 2^24 (J values <= 127 and l <= 63 guarantee that).
 enum class NccKernel {
-  automatic,  ///< the fastest one this CPU supports: int8 AVX-512 VNNI, else int8 AVX2, else float [default]
+  automatic,  ///< the fastest one this CPU supports: int8 AVX-512 VNNI, else AVX-VNNI, else AVX2, else float [default]
   float_simd, ///< sparse template x float SIMD rows (portable; also used when a J value exceeds 127)
   avx2,       ///< int8 quads with AVX2 maddubs/madd (falls back to float_simd without AVX2)
-  vnni512,    ///< int8 with AVX-512 VNNI vpdpbusd + VBMI byte permutes (falls back to avx2 without them)
+  vnni512,    ///< int8 with AVX-512 VNNI vpdpbusd + VBMI byte permutes (falls back to avxvnni without them)
+  avxvnni,    ///< int8 with 256-bit AVX-VNNI vpdpbusd, laptops without AVX-512 (falls back to avx2 without it)
 };
 
 struct SimilarityParams {
