@@ -189,19 +189,6 @@ void cross_terms_vnni512(const std::uint8_t* bytes, size_t bs, int u, int v, int
 // 2 * 127 * 127 = 32258 < 32767, so one word is always exact. Up to `group` words are summed in int16 before one
 // madd widens them, exact while group * 2 * max_teach * max_template <= 32767 (no saturation, no wrap); with
 // typical J values (tens) that is a dozen words, which saves a madd and an add per word.
-__attribute__((target("avx2"), always_inline)) inline void avx2_add_word(__m256i (&p)[2][2], const std::uint8_t* base,
-                                                                     size_t bs, std::uint32_t word, int row, int q,
-                                                                     __m256i lanes) {
-  const __m256i w = _mm256_set1_epi32(static_cast<int>(word));
-  const std::uint8_t* b = base + static_cast<size_t>(row) * bs + 4 * q;
-  for (int d = 0; d < 2; ++d)
-    for (int h = 0; h < 2; ++h) {
-      // 16 bytes in both 128-bit halves; lane i of 8 gets bytes i ... i+3.
-      const __m256i raw = _mm256_broadcastsi128_si256(_mm_loadu_si128(reinterpret_cast<const __m128i*>(b + d * bs + h * 8)));
-      p[d][h] = _mm256_add_epi16(p[d][h], _mm256_maddubs_epi16(_mm256_shuffle_epi8(raw, lanes), w));
-    }
-}
-
 __attribute__((target("avx2"), always_inline)) inline void avx2_widen(__m256i (&a)[2][2], __m256i (&p)[2][2],
                                                                   __m256i ones) {
   for (int d = 0; d < 2; ++d)
@@ -209,6 +196,62 @@ __attribute__((target("avx2"), always_inline)) inline void avx2_widen(__m256i (&
       a[d][h] = _mm256_add_epi32(a[d][h], _mm256_madd_epi16(p[d][h], ones));
       p[d][h] = _mm256_setzero_si256();
     }
+}
+
+// One run of K template rows for the AVX2 kernel: each teach row it meets loaded once (both 8-offset halves) and
+// multiplied with every template word that meets it at offset row 0 or 1.
+template <int K>
+__attribute__((target("avx2"), always_inline)) inline void avx2_add_run(__m256i (&p)[2][2], const std::uint8_t* base,
+                                                                    size_t bs, const QuadRun& run, __m256i lanes) {
+  __m256i w[K];
+#pragma GCC unroll 4
+  for (int i = 0; i < K; ++i) w[i] = _mm256_set1_epi32(static_cast<int>(run.value[i]));
+  const std::uint8_t* b = base + static_cast<size_t>(run.row) * bs + 4 * run.quad;
+#pragma GCC unroll 5
+  for (int d = 0; d < K + 1; ++d) {
+#pragma GCC unroll 2
+    for (int h = 0; h < 2; ++h) {
+      // 16 bytes in both 128-bit halves; lane i of 8 gets bytes i ... i+3.
+      const __m256i raw = _mm256_broadcastsi128_si256(_mm_loadu_si128(reinterpret_cast<const __m128i*>(b + d * bs + h * 8)));
+      const __m256i x = _mm256_shuffle_epi8(raw, lanes);
+#pragma GCC unroll 4
+      for (int i = 0; i < K; ++i) {
+        const int dd = d - i;  // template row r+i meets teach row r+d at offset row dd
+        if (dd < 0 || dd >= 2) continue;
+        p[dd][h] = _mm256_add_epi16(p[dd][h], _mm256_maddubs_epi16(x, w[i]));
+      }
+    }
+  }
+}
+
+// The runs of K rows of a template into the AVX2 accumulators, widening to int32 before `group` words would have
+// shared an int16 sum (see avx2_widen).
+template <int K>
+__attribute__((target("avx2"), always_inline)) inline void avx2_runs(__m256i (&a)[2][2], __m256i (&p)[2][2],
+                                                                 const std::uint8_t* base, size_t bs,
+                                                                 const TemplateRuns& tr, int group, int& pending,
+                                                                 __m256i lanes, __m256i ones) {
+  for (size_t k = 0; k < tr.count[K - 1]; ++k) {
+    const QuadRun& run = tr.run[K - 1][k];
+    if (K > group) {  // large values: fewer words than a run may share an int16 sum; one word at a time
+      for (int i = 0; i < K; ++i) {
+        const QuadRun one{static_cast<std::uint16_t>(run.row + i), run.quad, {run.value[i], 0, 0, 0}};
+        if (pending + 1 > group) {
+          avx2_widen(a, p, ones);
+          pending = 0;
+        }
+        avx2_add_run<1>(p, base, bs, one, lanes);
+        ++pending;
+      }
+      continue;
+    }
+    if (pending + K > group) {
+      avx2_widen(a, p, ones);
+      pending = 0;
+    }
+    avx2_add_run<K>(p, base, bs, run, lanes);
+    pending += K;
+  }
 }
 
 __attribute__((target("avx2")))
@@ -222,18 +265,11 @@ void cross_terms_avx2(const std::uint8_t* bytes, size_t bs, int u, int v, int nd
       __m256i a[2][2], p[2][2];
       for (int d = 0; d < 2; ++d) a[d][0] = a[d][1] = p[d][0] = p[d][1] = _mm256_setzero_si256();
       const std::uint8_t* base = bytes + static_cast<size_t>(u + dy0) * bs + v + ch * 16;
-      int pending = 0;
-      for (int K = 1; K <= 4; ++K)
-        for (size_t k = 0; k < tr.count[K - 1]; ++k) {
-          const QuadRun& run = tr.run[K - 1][k];
-          for (int i = 0; i < K; ++i) {
-            avx2_add_word(p, base, bs, run.value[i], run.row + i, run.quad, lanes);
-            if (++pending == group) {
-              avx2_widen(a, p, ones);
-              pending = 0;
-            }
-          }
-        }
+      int pending = 0;  // words summed into p since the last widening (each word adds once to every p)
+      avx2_runs<4>(a, p, base, bs, tr, group, pending, lanes, ones);
+      avx2_runs<3>(a, p, base, bs, tr, group, pending, lanes, ones);
+      avx2_runs<2>(a, p, base, bs, tr, group, pending, lanes, ones);
+      avx2_runs<1>(a, p, base, bs, tr, group, pending, lanes, ones);
       avx2_widen(a, p, ones);
       for (int d = 0; d < 2; ++d) {
         std::int32_t* o = out + static_cast<size_t>(dy0 + d) * ow + ch * 16;
