@@ -189,26 +189,29 @@ void cross_terms_vnni512(const std::uint8_t* bytes, size_t bs, int u, int v, int
 // 2 * 127 * 127 = 32258 < 32767, so one word is always exact. Up to `group` words are summed in int16 before one
 // madd widens them, exact while group * 2 * max_teach * max_template <= 32767 (no saturation, no wrap); with
 // typical J values (tens) that is a dozen words, which saves a madd and an add per word.
-__attribute__((target("avx2"), always_inline)) inline void avx2_widen(__m256i (&a)[2][2], __m256i (&p)[2][2],
+// Widens the int16 partial sums into the int32 cross terms in `out` (rows of ow offsets, DY rows of 16).
+template <int DY>
+__attribute__((target("avx2"), always_inline)) inline void avx2_widen(std::int32_t* out, size_t ow, __m256i (&p)[DY][2],
                                                                   __m256i ones) {
-  for (int d = 0; d < 2; ++d)
+  for (int d = 0; d < DY; ++d)
     for (int h = 0; h < 2; ++h) {
-      a[d][h] = _mm256_add_epi32(a[d][h], _mm256_madd_epi16(p[d][h], ones));
+      auto* o = reinterpret_cast<__m256i*>(out + static_cast<size_t>(d) * ow + 8 * h);
+      _mm256_storeu_si256(o, _mm256_add_epi32(_mm256_loadu_si256(o), _mm256_madd_epi16(p[d][h], ones)));
       p[d][h] = _mm256_setzero_si256();
     }
 }
 
 // One run of K template rows for the AVX2 kernel: each teach row it meets loaded once (both 8-offset halves) and
-// multiplied with every template word that meets it at offset row 0 or 1.
-template <int K>
-__attribute__((target("avx2"), always_inline)) inline void avx2_add_run(__m256i (&p)[2][2], const std::uint8_t* base,
+// multiplied with every template word that meets it at an offset row in [0, DY).
+template <int K, int DY>
+__attribute__((target("avx2"), always_inline)) inline void avx2_add_run(__m256i (&p)[DY][2], const std::uint8_t* base,
                                                                     size_t bs, const QuadRun& run, __m256i lanes) {
   __m256i w[K];
 #pragma GCC unroll 4
   for (int i = 0; i < K; ++i) w[i] = _mm256_set1_epi32(static_cast<int>(run.value[i]));
   const std::uint8_t* b = base + static_cast<size_t>(run.row) * bs + 4 * run.quad;
-#pragma GCC unroll 5
-  for (int d = 0; d < K + 1; ++d) {
+#pragma GCC unroll 8
+  for (int d = 0; d < K + DY - 1; ++d) {
 #pragma GCC unroll 2
     for (int h = 0; h < 2; ++h) {
       // 16 bytes in both 128-bit halves; lane i of 8 gets bytes i ... i+3.
@@ -217,7 +220,7 @@ __attribute__((target("avx2"), always_inline)) inline void avx2_add_run(__m256i 
 #pragma GCC unroll 4
       for (int i = 0; i < K; ++i) {
         const int dd = d - i;  // template row r+i meets teach row r+d at offset row dd
-        if (dd < 0 || dd >= 2) continue;
+        if (dd < 0 || dd >= DY) continue;
         p[dd][h] = _mm256_add_epi16(p[dd][h], _mm256_maddubs_epi16(x, w[i]));
       }
     }
@@ -226,8 +229,8 @@ __attribute__((target("avx2"), always_inline)) inline void avx2_add_run(__m256i 
 
 // The runs of K rows of a template into the AVX2 accumulators, widening to int32 before `group` words would have
 // shared an int16 sum (see avx2_widen).
-template <int K>
-__attribute__((target("avx2"), always_inline)) inline void avx2_runs(__m256i (&a)[2][2], __m256i (&p)[2][2],
+template <int K, int DY>
+__attribute__((target("avx2"), always_inline)) inline void avx2_runs(std::int32_t* out, size_t ow, __m256i (&p)[DY][2],
                                                                  const std::uint8_t* base, size_t bs,
                                                                  const TemplateRuns& tr, int group, int& pending,
                                                                  __m256i lanes, __m256i ones) {
@@ -237,47 +240,55 @@ __attribute__((target("avx2"), always_inline)) inline void avx2_runs(__m256i (&a
       for (int i = 0; i < K; ++i) {
         const QuadRun one{static_cast<std::uint16_t>(run.row + i), run.quad, {run.value[i], 0, 0, 0}};
         if (pending + 1 > group) {
-          avx2_widen(a, p, ones);
+          avx2_widen<DY>(out, ow, p, ones);
           pending = 0;
         }
-        avx2_add_run<1>(p, base, bs, one, lanes);
+        avx2_add_run<1, DY>(p, base, bs, one, lanes);
         ++pending;
       }
       continue;
     }
     if (pending + K > group) {
-      avx2_widen(a, p, ones);
+      avx2_widen<DY>(out, ow, p, ones);
       pending = 0;
     }
-    avx2_add_run<K>(p, base, bs, run, lanes);
+    avx2_add_run<K, DY>(p, base, bs, run, lanes);
     pending += K;
   }
 }
 
+template <int DY>
 __attribute__((target("avx2")))
-void cross_terms_avx2(const std::uint8_t* bytes, size_t bs, int u, int v, int nd, int n16, const TemplateRuns& tr,
-                      int group, std::int32_t* __restrict out) {
+void cross_terms_avx2_t(const std::uint8_t* bytes, size_t bs, int u, int v, int nd, int n16, const TemplateRuns& tr,
+                        int group, std::int32_t* __restrict out) {
   const size_t ow = static_cast<size_t>(n16) * 16;
   const __m256i ones = _mm256_set1_epi16(1);
   const __m256i lanes = _mm256_load_si256(reinterpret_cast<const __m256i*>(kLaneTables.avx2));
-  for (int dy0 = 0; dy0 < nd; dy0 += 2) {
+  for (int dy0 = 0; dy0 < nd; dy0 += DY) {
     for (int ch = 0; ch < n16; ++ch) {
-      __m256i a[2][2], p[2][2];
-      for (int d = 0; d < 2; ++d) a[d][0] = a[d][1] = p[d][0] = p[d][1] = _mm256_setzero_si256();
+      std::int32_t* o = out + static_cast<size_t>(dy0) * ow + ch * 16;
+      for (int d = 0; d < DY; ++d)
+        for (int h = 0; h < 2; ++h) _mm256_storeu_si256(reinterpret_cast<__m256i*>(o + d * ow + 8 * h), _mm256_setzero_si256());
+      __m256i p[DY][2];
+      for (auto& x : p) x[0] = x[1] = _mm256_setzero_si256();
       const std::uint8_t* base = bytes + static_cast<size_t>(u + dy0) * bs + v + ch * 16;
       int pending = 0;  // words summed into p since the last widening (each word adds once to every p)
-      avx2_runs<4>(a, p, base, bs, tr, group, pending, lanes, ones);
-      avx2_runs<3>(a, p, base, bs, tr, group, pending, lanes, ones);
-      avx2_runs<2>(a, p, base, bs, tr, group, pending, lanes, ones);
-      avx2_runs<1>(a, p, base, bs, tr, group, pending, lanes, ones);
-      avx2_widen(a, p, ones);
-      for (int d = 0; d < 2; ++d) {
-        std::int32_t* o = out + static_cast<size_t>(dy0 + d) * ow + ch * 16;
-        _mm256_storeu_si256(reinterpret_cast<__m256i*>(o), a[d][0]);
-        _mm256_storeu_si256(reinterpret_cast<__m256i*>(o + 8), a[d][1]);
-      }
+      avx2_runs<4, DY>(o, ow, p, base, bs, tr, group, pending, lanes, ones);
+      avx2_runs<3, DY>(o, ow, p, base, bs, tr, group, pending, lanes, ones);
+      avx2_runs<2, DY>(o, ow, p, base, bs, tr, group, pending, lanes, ones);
+      avx2_runs<1, DY>(o, ow, p, base, bs, tr, group, pending, lanes, ones);
+      avx2_widen<DY>(o, ow, p, ones);
     }
   }
+}
+
+// 4 or 5 offset rows per pass like the VNNI kernel (5 spill a few registers but waste no row at Table 5.1).
+void cross_terms_avx2(const std::uint8_t* bytes, size_t bs, int u, int v, int nd, int n16, const TemplateRuns& tr,
+                      int group, std::int32_t* out) {
+  if (rows_per_pass(nd) == 5)
+    cross_terms_avx2_t<5>(bytes, bs, u, v, nd, n16, tr, group, out);
+  else
+    cross_terms_avx2_t<4>(bytes, bs, u, v, nd, n16, tr, group, out);
 }
 
 // AVX-VNNI (256-bit vpdpbusd: Intel Alder Lake and later, AMD Zen 5 -- the laptops without AVX-512): the AVX2
@@ -311,10 +322,10 @@ __attribute__((target("avx2,avxvnni"), always_inline)) inline void avxvnni_add_r
   }
 }
 
+template <int DY>
 __attribute__((target("avx2,avxvnni")))
-void cross_terms_avxvnni(const std::uint8_t* bytes, size_t bs, int u, int v, int nd, int n16, const TemplateRuns& tr,
-                         std::int32_t* __restrict out) {
-  constexpr int DY = 4;
+void cross_terms_avxvnni_t(const std::uint8_t* bytes, size_t bs, int u, int v, int nd, int n16, const TemplateRuns& tr,
+                           std::int32_t* __restrict out) {
   const size_t ow = static_cast<size_t>(n16) * 16;
   const __m256i lanes = _mm256_load_si256(reinterpret_cast<const __m256i*>(kLaneTables.avx2));
   for (int dy0 = 0; dy0 < nd; dy0 += DY) {
@@ -333,6 +344,14 @@ void cross_terms_avxvnni(const std::uint8_t* bytes, size_t bs, int u, int v, int
       }
     }
   }
+}
+
+void cross_terms_avxvnni(const std::uint8_t* bytes, size_t bs, int u, int v, int nd, int n16, const TemplateRuns& tr,
+                         std::int32_t* out) {
+  if (rows_per_pass(nd) == 5)
+    cross_terms_avxvnni_t<5>(bytes, bs, u, v, nd, n16, tr, out);
+  else
+    cross_terms_avxvnni_t<4>(bytes, bs, u, v, nd, n16, tr, out);
 }
 
 // The fused epilogue of best_ncc_avx512 below on 8 offsets per step, for the AVX2 and AVX-VNNI kernels.
