@@ -294,8 +294,9 @@ void cross_terms_avx2(const std::uint8_t* bytes, size_t bs, int u, int v, int nd
 // AVX-VNNI (256-bit vpdpbusd: Intel Alder Lake and later, AMD Zen 5 -- the laptops without AVX-512): the AVX2
 // kernel's loads (16 bytes broadcast to both halves, vpshufb into 8 lanes of 4 consecutive bytes) with the
 // VNNI kernel's exact int32 multiply-accumulate and its run order, each teach row loaded once per run and
-// multiplied with every template word that meets it. Four offset rows x 16 offsets per pass: 8 accumulators,
-// up to 4 template words and the lane table fit the 16 ymm registers.
+// multiplied with every template word that meets it. 4 or 5 offset rows x 16 offsets per pass, as the AVX-512
+// kernel: 8 or 10 accumulators, up to 4 template words and the lane table (5 rows spill a few registers, and
+// still win at Table 5.1, where they waste no row).
 template <int K, int DY>
 __attribute__((target("avx2,avxvnni"), always_inline)) inline void avxvnni_add_runs(
     __m256i (&a)[DY][2], const std::uint8_t* __restrict base, size_t bs, const QuadRun* __restrict runs, size_t n,
