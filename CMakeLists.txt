@@ -48,12 +48,13 @@ endif()
 include(DichflowPlugin)   # dichflow_add_plugin(), shared with out-of-tree plugin authors
 
 add_subdirectory(core)
+# Before apps/: the sweep tool is built only with the plot plugin it draws with.
+set(DICHFLOW_PLUGIN_FILTER ".*" CACHE STRING "Regular expression: build only the plugin folders whose name matches")
 add_subdirectory(apps)
 
 # Each plugin is a folder of its own with a CMakeLists.txt; new ones are picked up without editing this file.
 file(GLOB DICHFLOW_PLUGIN_DIRS LIST_DIRECTORIES true "${CMAKE_CURRENT_SOURCE_DIR}/plugins/*")
 list(SORT DICHFLOW_PLUGIN_DIRS)
-set(DICHFLOW_PLUGIN_FILTER ".*" CACHE STRING "Regular expression: build only the plugin folders whose name matches")
 foreach(dir IN LISTS DICHFLOW_PLUGIN_DIRS)
   get_filename_component(plugin_name "${dir}" NAME)
   if(EXISTS "${dir}/CMakeLists.txt" AND plugin_name MATCHES "^(${DICHFLOW_PLUGIN_FILTER})$")

@@ -11,6 +11,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <thread>
 
 namespace fs = std::filesystem;
@@ -18,6 +19,7 @@ namespace fs = std::filesystem;
 namespace {
 
 const std::string kDichflow = std::string(DICHFLOW_BINARY_DIR) + "/bin/dichflow";
+const std::string kSweep = std::string(DICHFLOW_BINARY_DIR) + "/bin/dichflow-sweep";
 
 struct Proc {
   pid_t pid = -1;
@@ -287,4 +289,36 @@ TEST_F(Cli, EveryShippedGraphChecks) {
     ++checked;
   }
   EXPECT_GE(checked, 14);
+}
+
+// dichflow-sweep end to end: one run of a shipped experiment graph per value, a table row and a plot per key.
+TEST_F(Cli, SweepRunsTheGraphPerValueAndTabulatesItsSummaries) {
+#ifndef DICHFLOW_TEST_SWEEP
+  GTEST_SKIP() << "dichflow-sweep or the plugins of graphs/extremis/contrast.yaml are not part of this build (DICHFLOW_PLUGIN_FILTER)";
+#endif
+  ASSERT_TRUE(fs::exists(kSweep)) << kSweep << " was not built";
+  for (const std::string rec : {"teach", "repeat"}) {
+    const std::string g = write(rec + ".yaml", "stages:\n  src: {type: io.test_pattern, params: {count: 61, width: 320, height: 240, pattern: noise}}\n"
+                                               "  rec: {type: record.writer, params: {path: " + (dir / rec).string() + "}}\n"
+                                               "connections: [src.image -> rec.image]\n");
+    const Result r = run({"run", g});
+    ASSERT_EQ(r.rc, 0) << r.err;
+  }
+  const std::string graph = std::string(DICHFLOW_SOURCE_DIR) + "/graphs/extremis/contrast.yaml";
+  // spawn() runs the dichflow command; the sweep is a program of its own.
+  const std::string cmd = kSweep + " " + graph + " --vary c=0,0.5 --plot localized -o " + (dir / "sweep").string() +
+                          " --set teach=" + (dir / "teach").string() + " --set repeat=" + (dir / "repeat").string() + " > " +
+                          (dir / "sweep.log").string() + " 2>&1";
+  const int rc = std::system(cmd.c_str());
+  std::ifstream log(dir / "sweep.log");
+  const std::string text((std::istreambuf_iterator<char>(log)), {});
+  ASSERT_EQ(rc, 0) << text;
+  std::ifstream table(dir / "sweep" / "table.csv");
+  std::vector<std::string> lines;
+  for (std::string line; std::getline(table, line);) lines.push_back(line);
+  ASSERT_EQ(lines.size(), 3u) << text;
+  EXPECT_EQ(lines[0].rfind("c,", 0), 0u) << lines[0];
+  EXPECT_EQ(lines[1].rfind("0,", 0), 0u) << lines[1];
+  EXPECT_EQ(lines[2].rfind("0.5,", 0), 0u) << lines[2];
+  EXPECT_TRUE(fs::exists(dir / "sweep" / "localized_vs_c.png"));
 }
