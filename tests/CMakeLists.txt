@@ -10,9 +10,9 @@ add_dependencies(engine_tests dichflow-plugin-scanner dichflow_plugin_testing br
 
 dichflow_add_gtest(cli_tests SOURCES cli/cli_test.cpp LIBS dichflow_core LABELS cli)
 add_dependencies(cli_tests dichflow dichflow_plugin_testing broken_abi_mismatch broken_undefined_symbol)
-# The sweep test runs graphs/extremis/contrast.yaml with dichflow-sweep, which every build with the plot plugin
+# The sweep test runs graphs/extremis/contrast.yaml with dichflow-sweep, which every build with plugins/plot
 # has (the test fails when it is missing then).
-if(TARGET dichflow_plugin_plot AND TARGET dichflow_plugin_extremis AND TARGET dichflow_plugin_dich
+if(TARGET plot_core AND TARGET dichflow_plugin_extremis AND TARGET dichflow_plugin_dich
    AND TARGET dichflow_plugin_record AND TARGET dichflow_plugin_io)
   add_dependencies(cli_tests dichflow_plugin_extremis dichflow_plugin_dich dichflow_plugin_record dichflow_plugin_io)
   if(TARGET dichflow-sweep)
