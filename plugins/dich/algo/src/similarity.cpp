@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <type_traits>
 
 #include <immintrin.h>
 
@@ -97,6 +98,16 @@ constexpr int kMaxRowsPerPass = 5;  // buffers and spare rows are sized for the 
 // Offset rows per pass: 5 when it divides 2*beta+1 (Table 5.1: 25 rows, no wasted row), else 4.
 inline int rows_per_pass(int nd) { return nd % 5 == 0 ? 5 : 4; }
 
+// Calls kernel(std::integral_constant<int, DY>) with DY = rows_per_pass(nd): the kernels take it as a template
+// parameter so that their accumulators stay in registers.
+template <typename F>
+void with_rows_per_pass(int nd, F&& kernel) {
+  if (rows_per_pass(nd) == 5)
+    kernel(std::integral_constant<int, 5>{});
+  else
+    kernel(std::integral_constant<int, 4>{});
+}
+
 using QuadRun = RepeatFeatures::QuadRun;
 
 // The runs of one template, by length.
@@ -179,10 +190,7 @@ void cross_terms_vnni512_t(const std::uint8_t* bytes, size_t bs, int u, int v, i
 
 void cross_terms_vnni512(const std::uint8_t* bytes, size_t bs, int u, int v, int nd, int n16, const TemplateRuns& tr,
                          std::int32_t* out) {
-  if (rows_per_pass(nd) == 5)
-    cross_terms_vnni512_t<5>(bytes, bs, u, v, nd, n16, tr, out);
-  else
-    cross_terms_vnni512_t<4>(bytes, bs, u, v, nd, n16, tr, out);
+  with_rows_per_pass(nd, [&](auto dy) { cross_terms_vnni512_t<decltype(dy)::value>(bytes, bs, u, v, nd, n16, tr, out); });
 }
 
 // AVX2: maddubs (u8 x s8 -> pairs summed in int16), then madd with ones (-> int32). A pair sum is at most
@@ -201,30 +209,39 @@ __attribute__((target("avx2"), always_inline)) inline void avx2_widen(std::int32
     }
 }
 
-// One run of K template rows for the AVX2 kernel: each teach row it meets loaded once (both 8-offset halves) and
-// multiplied with every template word that meets it at an offset row in [0, DY).
+// The run loop both 256-bit kernels share: for a run RUN of K template words, each teach row it meets is loaded
+// once (16 bytes broadcast to both halves, vpshufb into 8 lanes of 4 consecutive bytes, for the two 8-offset
+// halves) and MAC(acc, x, w) accumulates it with every word that meets it at an offset row in [0, DY) (template
+// row r+i meets teach row r+d at offset row d-i). Uses `base`, `bs` and `lanes` of the caller. A macro rather
+// than a template: the kernels are compiled for different targets (avx2, avx2+avxvnni), and a GCC target
+// attribute cannot depend on a template parameter.
+#define DICH_YMM_ADD_RUN(K, DY, ACC, RUN, MAC)                                                                  \
+  do {                                                                                                         \
+    __m256i w_[K];                                                                                             \
+    _Pragma("GCC unroll 4") for (int i_ = 0; i_ < (K); ++i_) w_[i_] = _mm256_set1_epi32(static_cast<int>((RUN).value[i_])); \
+    const std::uint8_t* b_ = base + static_cast<size_t>((RUN).row) * bs + 4 * (RUN).quad;                      \
+    _Pragma("GCC unroll 8") for (int d_ = 0; d_ < (K) + (DY) - 1; ++d_) {                                     \
+      _Pragma("GCC unroll 2") for (int h_ = 0; h_ < 2; ++h_) {                                                 \
+        const __m256i x_ = _mm256_shuffle_epi8(                                                                \
+            _mm256_broadcastsi128_si256(_mm_loadu_si128(reinterpret_cast<const __m128i*>(b_ + d_ * bs + h_ * 8))), lanes); \
+        _Pragma("GCC unroll 4") for (int i_ = 0; i_ < (K); ++i_) {                                             \
+          const int dd_ = d_ - i_;                                                                             \
+          if (dd_ >= 0 && dd_ < (DY)) ACC[dd_][h_] = MAC(ACC[dd_][h_], x_, w_[i_]);                            \
+        }                                                                                                      \
+      }                                                                                                        \
+    }                                                                                                          \
+  } while (0)
+
+// AVX2 multiply-accumulate: u8 x s8 pairs summed into the int16 partial sums.
+__attribute__((target("avx2"), always_inline)) inline __m256i maddubs_add(__m256i acc, __m256i x, __m256i w) {
+  return _mm256_add_epi16(acc, _mm256_maddubs_epi16(x, w));
+}
+
+// One run of K template rows into the AVX2 kernel's int16 partial sums.
 template <int K, int DY>
 __attribute__((target("avx2"), always_inline)) inline void avx2_add_run(__m256i (&p)[DY][2], const std::uint8_t* base,
                                                                     size_t bs, const QuadRun& run, __m256i lanes) {
-  __m256i w[K];
-#pragma GCC unroll 4
-  for (int i = 0; i < K; ++i) w[i] = _mm256_set1_epi32(static_cast<int>(run.value[i]));
-  const std::uint8_t* b = base + static_cast<size_t>(run.row) * bs + 4 * run.quad;
-#pragma GCC unroll 8
-  for (int d = 0; d < K + DY - 1; ++d) {
-#pragma GCC unroll 2
-    for (int h = 0; h < 2; ++h) {
-      // 16 bytes in both 128-bit halves; lane i of 8 gets bytes i ... i+3.
-      const __m256i raw = _mm256_broadcastsi128_si256(_mm_loadu_si128(reinterpret_cast<const __m128i*>(b + d * bs + h * 8)));
-      const __m256i x = _mm256_shuffle_epi8(raw, lanes);
-#pragma GCC unroll 4
-      for (int i = 0; i < K; ++i) {
-        const int dd = d - i;  // template row r+i meets teach row r+d at offset row dd
-        if (dd < 0 || dd >= DY) continue;
-        p[dd][h] = _mm256_add_epi16(p[dd][h], _mm256_maddubs_epi16(x, w[i]));
-      }
-    }
-  }
+  DICH_YMM_ADD_RUN(K, DY, p, run, maddubs_add);
 }
 
 // The runs of K rows of a template into the AVX2 accumulators, widening to int32 before `group` words would have
@@ -285,10 +302,7 @@ void cross_terms_avx2_t(const std::uint8_t* bytes, size_t bs, int u, int v, int 
 // 4 or 5 offset rows per pass like the VNNI kernel (5 spill a few registers but waste no row at Table 5.1).
 void cross_terms_avx2(const std::uint8_t* bytes, size_t bs, int u, int v, int nd, int n16, const TemplateRuns& tr,
                       int group, std::int32_t* out) {
-  if (rows_per_pass(nd) == 5)
-    cross_terms_avx2_t<5>(bytes, bs, u, v, nd, n16, tr, group, out);
-  else
-    cross_terms_avx2_t<4>(bytes, bs, u, v, nd, n16, tr, group, out);
+  with_rows_per_pass(nd, [&](auto dy) { cross_terms_avx2_t<decltype(dy)::value>(bytes, bs, u, v, nd, n16, tr, group, out); });
 }
 
 // AVX-VNNI (256-bit vpdpbusd: Intel Alder Lake and later, AMD Zen 5 -- the laptops without AVX-512): the AVX2
@@ -297,30 +311,16 @@ void cross_terms_avx2(const std::uint8_t* bytes, size_t bs, int u, int v, int nd
 // multiplied with every template word that meets it. 4 or 5 offset rows x 16 offsets per pass, as the AVX-512
 // kernel: 8 or 10 accumulators, up to 4 template words and the lane table (5 rows spill a few registers, and
 // still win at Table 5.1, where they waste no row).
+// AVX-VNNI multiply-accumulate: 4 u8 x s8 products summed straight into the int32 lanes (exact).
+__attribute__((target("avx2,avxvnni"), always_inline)) inline __m256i dpbusd(__m256i acc, __m256i x, __m256i w) {
+  return _mm256_dpbusd_avx_epi32(acc, x, w);
+}
+
 template <int K, int DY>
 __attribute__((target("avx2,avxvnni"), always_inline)) inline void avxvnni_add_runs(
     __m256i (&a)[DY][2], const std::uint8_t* __restrict base, size_t bs, const QuadRun* __restrict runs, size_t n,
     __m256i lanes) {
-  for (size_t k = 0; k < n; ++k) {
-    __m256i w[K];
-#pragma GCC unroll 4
-    for (int i = 0; i < K; ++i) w[i] = _mm256_set1_epi32(static_cast<int>(runs[k].value[i]));
-    const std::uint8_t* b = base + static_cast<size_t>(runs[k].row) * bs + 4 * runs[k].quad;
-#pragma GCC unroll 8
-    for (int d = 0; d < DY + K - 1; ++d) {
-#pragma GCC unroll 2
-      for (int h = 0; h < 2; ++h) {
-        const __m256i raw = _mm256_broadcastsi128_si256(_mm_loadu_si128(reinterpret_cast<const __m128i*>(b + d * bs + h * 8)));
-        const __m256i x = _mm256_shuffle_epi8(raw, lanes);
-#pragma GCC unroll 4
-        for (int i = 0; i < K; ++i) {
-          const int dd = d - i;  // template row r+i meets teach row r+d at offset row dd
-          if (dd < 0 || dd >= DY) continue;
-          a[dd][h] = _mm256_dpbusd_avx_epi32(a[dd][h], x, w[i]);
-        }
-      }
-    }
-  }
+  for (size_t k = 0; k < n; ++k) DICH_YMM_ADD_RUN(K, DY, a, runs[k], dpbusd);
 }
 
 template <int DY>
@@ -349,10 +349,7 @@ void cross_terms_avxvnni_t(const std::uint8_t* bytes, size_t bs, int u, int v, i
 
 void cross_terms_avxvnni(const std::uint8_t* bytes, size_t bs, int u, int v, int nd, int n16, const TemplateRuns& tr,
                          std::int32_t* out) {
-  if (rows_per_pass(nd) == 5)
-    cross_terms_avxvnni_t<5>(bytes, bs, u, v, nd, n16, tr, out);
-  else
-    cross_terms_avxvnni_t<4>(bytes, bs, u, v, nd, n16, tr, out);
+  with_rows_per_pass(nd, [&](auto dy) { cross_terms_avxvnni_t<decltype(dy)::value>(bytes, bs, u, v, nd, n16, tr, out); });
 }
 
 // The fused epilogue of best_ncc_avx512 below on 8 offsets per step, for the AVX2 and AVX-VNNI kernels.
