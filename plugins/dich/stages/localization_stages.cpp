@@ -110,13 +110,15 @@ void PairingStage::process(ProcessContext& ctx) {
 
 void PairingStage::report_status(const dich::PairingResult& r) {
   using dich::PairingStatus;
+  const bool unsure = r.status == PairingStatus::searching && r.global_search_ran && !said_searching_;
+  if (!unsure && r.status == last_status_) return;  // the usual case: nothing to say, nothing built
   const std::string at = "repeat image " + std::to_string(r.repeat_index);
   auto fixed = [](double v, int digits) {
     std::ostringstream o;
     o << std::fixed << std::setprecision(digits) << v;
     return o.str();
   };
-  if (r.status == PairingStatus::searching && r.global_search_ran && !said_searching_) {
+  if (unsure) {
     said_searching_ = true;
     dichflow::log_info("dich.pairing: global search not sure yet at " + at + " (confidence " + fixed(r.confidence, 2) + " < " +
                        fixed(pairing_.global.min_confidence, 2) + "); searching again with every new image");

@@ -296,8 +296,7 @@ void ReportSink::stop() {
   if (!gt_file_.empty()) {
     y << "ground_truth: \"" << gt_file_ << "\"\nwith_truth: " << m.with_truth << "\n";
     // Ranges are sets of right answers (no tolerance); single frames count within pairing_tolerance.
-    const bool ranges = !gt_.empty() && gt_.front().range;
-    if (ranges)
+    if (truth_is_ranges())
       y << "pairing_truth: ranges\n";
     else
       y << "pairing_truth: frames\npairing_tolerance: " << pair_tol_ << "\n";
@@ -312,7 +311,7 @@ void ReportSink::stop() {
   if (!gt_file_.empty()) {
     std::ostringstream o;
     o << std::setprecision(3) << "; pairing ";
-    if (!gt_.empty() && gt_.front().range)
+    if (truth_is_ranges())
       o << "inside the truth ranges: " << m.pairing_fraction;
     else
       o << "within " << pair_tol_ << ": " << m.pairing_fraction;

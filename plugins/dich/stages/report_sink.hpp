@@ -58,6 +58,7 @@ class ReportSink : public dichflow::Stage {
   std::shared_ptr<TeachMemoryResource> memory_;
   std::string out_dir_, gt_file_, title_;
   std::string shift_truth_;  // load_route_ground_truth's kind of shift truth
+  bool truth_is_ranges() const { return !gt_.empty() && gt_.front().range; }  // a file has one kind of rows
   double pair_tol_ = 2, shift_tol_ = 4;
   bool plots_ = true;
   std::vector<GroundTruthRow> gt_;

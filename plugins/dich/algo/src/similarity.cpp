@@ -197,7 +197,8 @@ void cross_terms_vnni512(const std::uint8_t* bytes, size_t bs, int u, int v, int
 // 2 * 127 * 127 = 32258 < 32767, so one word is always exact. Up to `group` words are summed in int16 before one
 // madd widens them, exact while group * 2 * max_teach * max_template <= 32767 (no saturation, no wrap); with
 // typical J values (tens) that is a dozen words, which saves a madd and an add per word.
-// Widens the int16 partial sums into the int32 cross terms in `out` (rows of ow offsets, DY rows of 16).
+//
+// avx2_widen: the int16 partial sums added into the int32 cross terms in `out` (rows of ow offsets, DY rows of 16).
 template <int DY>
 __attribute__((target("avx2"), always_inline)) inline void avx2_widen(std::int32_t* out, size_t ow, __m256i (&p)[DY][2],
                                                                   __m256i ones) {
@@ -444,7 +445,7 @@ void for_each_ncc(const TeachFeatures& t, const RepeatFeatures::Template& tp, co
   }
 }
 
-// Words the AVX2 kernel may sum in int16 before widening (see avx2_add_word).
+// Words the AVX2 kernel may sum in int16 before widening (see avx2_widen).
 inline int int16_group(int max_teach, int max_template) {
   const int pair = 2 * max_teach * max_template;
   return pair == 0 ? 1 << 20 : std::max(1, 32767 / pair);
