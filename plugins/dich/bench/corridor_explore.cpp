@@ -146,6 +146,12 @@ int main(int argc, char** argv) {
       }
     }
     if (num("rowpng", 0) != 0) S = R;
+    if (args.has("dump")) {  // S as CSV (teach rows x repeat columns), for analysis elsewhere
+      FILE* f = std::fopen(args.str("dump", "").c_str(), "w");
+      for (int i = 0; i < S.rows; ++i)
+        for (int j = 0; j < S.cols; ++j) std::fprintf(f, "%.6g%c", S.at<float>(i, j), j + 1 == S.cols ? '\n' : ',');
+      std::fclose(f);
+    }
   }
   std::printf("mean aROIs %.1f; single-image argmax (J frame span intersects GT range, per J): %zu/%zu\n",
               double(arois) / m, correct1, m);
@@ -201,9 +207,9 @@ int main(int argc, char** argv) {
     cv::imwrite(out + "_J.png", mtg);
   }
   }
-  if (num("trace", 0) != 0) {
+  if (num("trace", 0) != 0) {  // trace=1: global search, trace=2: start of route
     LocalizerParams g = lp;
-    g.pairing.initial = InitialMode::global_search;
+    g.pairing.initial = num("trace", 0) == 2 ? InitialMode::start_of_route : InitialMode::global_search;
     Localizer loc(mem, g);
     for (const auto& J : rep) {
       const auto r = loc.push(J);
@@ -213,6 +219,34 @@ int main(int argc, char** argv) {
                   (long long)r.pairing.teach_index, r.pairing.m_fit, r.pairing.b_fit, r.pairing.inlier_columns,
                   r.pairing.columns, r.pairing.global_search_ran && gs.best >= 0 ? " (global)" : "");
     }
+  }
+  if (num("kidnap", 0) != 0) {
+    // Kidnapped starts: the global search from every 3rd repeat image for `len` images. Per step: the fraction of
+    // starts whose estimate (guess or confirmed) is right, confirmed, and confirmed but wrong.
+    const int len = static_cast<int>(num("len", 20));
+    LocalizerParams g = lp;
+    g.pairing.initial = InitialMode::global_search;
+    std::vector<int> right(len, 0), conf(len, 0), conf_wrong(len, 0);
+    int starts = 0;
+    for (size_t q0 = 0; q0 + len <= m; q0 += 3, ++starts) {
+      Localizer loc(mem, g);
+      for (int t = 0; t < len; ++t) {
+        const auto r = loc.push(rep[q0 + t]);
+        bool ok = false;
+        if (r.pairing.localized) {
+          const auto ti = mem->info(static_cast<size_t>(r.pairing.teach_index));
+          for (const auto& gt : truth)
+            if (gt.query_frame == rep[q0 + t].last_frame) ok = ti.last_frame >= gt.first_ref_frame && ti.first_frame <= gt.last_ref_frame;
+        }
+        const bool c = r.pairing.localized && !r.pairing.guess;
+        right[t] += ok;
+        conf[t] += c;
+        conf_wrong[t] += c && !ok;
+      }
+    }
+    std::printf("kidnapped starts: %d (every 3rd image, %d images each)\n step: right / confirmed / confirmed-wrong\n", starts, len);
+    for (int t = 0; t < len; ++t)
+      std::printf(" %2d: %.2f / %.2f / %.2f\n", t + 1, double(right[t]) / starts, double(conf[t]) / starts, double(conf_wrong[t]) / starts);
   }
   if (num("seq", 1) != 0) {
     TeachMemoryOptions mo;

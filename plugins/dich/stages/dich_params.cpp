@@ -88,6 +88,10 @@ void declare_pairing(dichflow::ParamDeclarations& d) {
                 "(status searching; never steered by; thesis: nothing)");
   d.param<double>("global_min_confidence", p.global.min_confidence, "global search: accept only at or above this confidence, else report 'searching'").range(0, 1);
   d.param<std::int64_t>("global_exhaustive_below", p.global.exhaustive_below, "global search: records shorter than this are searched with the full similarity instead of coarse descriptors (0 = never)").min(0);
+  d.param<double>("global_appearance_weight", p.global.appearance_weight, "global search: weight of the camera frames' appearance "
+                  "(16x12 thumbnails) beside the difference images in the line scores (0 = difference images alone, thesis)").range(0, 100);
+  d.param<std::int64_t>("global_confirm_searches", p.global.confirm_searches, "exhaustive global search: also confirm a place when this many "
+                        "searches in a row found it (0 = off)").range(0, 1000);
   d.param<std::int64_t>("global_candidates", p.global.candidates, "global search: coarse candidates verified with the full similarity").range(1, 1000);
   d.param<std::string>("global_slopes", "0.5,0.75,1,1.25,1.5,2,2.5,3", "global search: slopes tried by the coarse line search (comma-separated)");
   d.param<std::string>("preset", "default", "default, or thesis: the lambda blend, equal-weight fits, first fit after 5 images, no standstill, no re-search, "
@@ -132,6 +136,8 @@ void read_pairing(const dichflow::Config& c, dich::SimilarityParams& s, dich::Pa
   p.global.min_confidence = c.get<double>("global_min_confidence");
   p.global.report_guess = c.get<bool>("global_report_guess");
   p.global.candidates = c.get<int>("global_candidates");
+  p.global.appearance_weight = c.get<double>("global_appearance_weight");
+  p.global.confirm_searches = c.get<int>("global_confirm_searches");
   p.global.slopes.clear();
   std::stringstream ss(c.get<std::string>("global_slopes"));
   std::string item;

@@ -44,6 +44,10 @@ TEST(Corridor, PairingAgainstGroundTruth) {
   const auto global = evaluate_pairing(ref, query, truth, dp, corridor_localizer(InitialMode::global_search));
   const auto start = evaluate_pairing(ref, query, truth, dp, corridor_localizer(InitialMode::start_of_route));
   const auto single = evaluate_single_image(ref, query, truth, dp, corridor_localizer(InitialMode::start_of_route));
+  // The global search on the difference images alone (no appearance thumbnails), for comparison.
+  LocalizerParams no_appearance = corridor_localizer(InitialMode::global_search);
+  no_appearance.pairing.global.appearance_weight = 0.0;
+  const auto global_j = evaluate_pairing(ref, query, truth, dp, no_appearance);
   // Table 5.1 localizer on the same J's (only tau = 1), for comparison.
   const auto thesis = evaluate_pairing(ref, query, truth, dp, LocalizerParams{});
   std::printf("corridor preset: global search %zu/%zu = %.3f (estimated %zu), start of route %zu/%zu = %.3f, "
@@ -51,6 +55,7 @@ TEST(Corridor, PairingAgainstGroundTruth) {
               global.correct, global.frames, global.fraction, global.estimated, start.correct, start.frames,
               start.fraction, single.correct, single.frames, single.fraction, thesis.correct, thesis.frames,
               thesis.fraction);
+  std::printf("global search without the appearance: %zu/%zu = %.3f\n", global_j.correct, global_j.frames, global_j.fraction);
   EXPECT_EQ(global.frames, 111u);
   // Measured when this was written: start of route 110/111 (lambda blend) and 108/111 (Kalman trend, the
   // default since 2026-12-16), global search 86/111 and 92/111 (localized from query frame 14 on; before that
@@ -58,8 +63,12 @@ TEST(Corridor, PairingAgainstGroundTruth) {
   // The best single-image method on this data (HybridNet, VPR-Bench) reaches 100/111 = 0.901.
   EXPECT_GT(start.fraction, 0.901);
   EXPECT_GE(start.correct, 108u);
-  EXPECT_GE(global.correct, 84u);
-  EXPECT_GE(global.estimated, 95u);
+  // Global search with the camera frames' appearance beside the difference images (2026-12-22): 108/111, every
+  // image estimated from the first difference image on (guesses until a place is confirmed, the 10th), against
+  // 93/111 from the difference images alone. Issue 11's target: 0.95 over the 111 queries.
+  EXPECT_GE(global.correct, 106u);
+  EXPECT_GE(global.estimated, 110u);
+  EXPECT_GT(global.correct, global_j.correct + 5);
   EXPECT_GE(single.correct, 28u);
   // Sequence matching is what carries DICH here: both sequence variants beat the single-image argmax by far.
   EXPECT_GT(start.correct, single.correct + 50);

@@ -143,8 +143,31 @@ TEST(DifferenceImage, BuilderEqualsNaivePipeline) {
         ASSERT_EQ(out[k].image.size(), cv::Size(32, 24));
         EXPECT_EQ(cv::countNonZero(out[k].image != ref), 0) << "J " << k;
         EXPECT_GT(cv::countNonZero(ref), 0);
+        // The appearance: the thumbnail of its last camera frame's luminance, at camera resolution.
+        cv::Mat thumb;
+        cv::resize(luminance(frames[3 * k + 3]), thumb, cv::Size(kAppearanceWidth, kAppearanceHeight), 0, 0, cv::INTER_AREA);
+        ASSERT_EQ(out[k].appearance.size(), thumb.size());
+        EXPECT_EQ(cv::countNonZero(out[k].appearance != thumb), 0) << "J " << k;
       }
     }
+}
+
+TEST(DifferenceImage, AppearanceDescriptorIsStandardisedAndZeroWithoutEvidence) {
+  std::vector<float> d(static_cast<size_t>(kAppearanceWidth) * kAppearanceHeight, 7.0f);
+  appearance_descriptor(cv::Mat(), d.data());  // none: all 0
+  for (float v : d) ASSERT_EQ(v, 0.0f);
+  appearance_descriptor(cv::Mat(kAppearanceHeight, kAppearanceWidth, CV_8UC1, cv::Scalar(90)), d.data());  // flat
+  for (float v : d) ASSERT_EQ(v, 0.0f);
+  cv::Mat t(kAppearanceHeight, kAppearanceWidth, CV_8UC1);
+  for (int y = 0; y < t.rows; ++y)
+    for (int x = 0; x < t.cols; ++x) t.at<std::uint8_t>(y, x) = static_cast<std::uint8_t>(10 * x + 3 * y);
+  appearance_descriptor(t, d.data());
+  double sum = 0, sq = 0;
+  for (float v : d) sum += v, sq += double(v) * v;
+  EXPECT_NEAR(sum / d.size(), 0.0, 1e-5);
+  EXPECT_NEAR(sq / d.size(), 1.0, 1e-4);
+  EXPECT_LT(d[0], d[kAppearanceWidth - 1]);  // brighter to the right stays brighter
+  EXPECT_THROW(appearance_descriptor(cv::Mat(5, 5, CV_8UC1), d.data()), InputError);
 }
 
 TEST(DifferenceImage, RejectsBadInputAndParameters) {

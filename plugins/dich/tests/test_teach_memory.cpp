@@ -68,6 +68,10 @@ TEST(TeachMemory, EqualsStreamingBuilderAndRoundTripsThroughTheCache) {
       coarse_descriptor(ref[k].image, coarse);
       ASSERT_EQ(coarse.size(), size_t(m->coarse_width() * m->coarse_height()));
       for (size_t c = 0; c < coarse.size(); ++c) ASSERT_EQ(m->coarse(k)[c], coarse[c]);
+      std::vector<float> appearance(static_cast<size_t>(kAppearanceWidth) * kAppearanceHeight);
+      appearance_descriptor(ref[k].appearance, appearance.data());
+      ASSERT_FALSE(ref[k].appearance.empty());
+      for (size_t c = 0; c < appearance.size(); ++c) ASSERT_EQ(m->appearance(k)[c], appearance[c]) << k << " " << c;
     }
   }
   EXPECT_THROW(loaded->image(10), InputError);
@@ -145,6 +149,7 @@ TEST(TeachMemoryWriter, WritesTheCacheFileOpenWouldHaveBuilt) {
     EXPECT_EQ(a.nonzero, b.nonzero);
     EXPECT_EQ(a.last_stamp, b.last_stamp);
     EXPECT_EQ(std::memcmp(loaded->coarse(k), computed->coarse(k), sizeof(float) * loaded->coarse_width() * loaded->coarse_height()), 0);
+    EXPECT_EQ(std::memcmp(loaded->appearance(k), computed->appearance(k), sizeof(float) * kAppearanceWidth * kAppearanceHeight), 0) << k;
   }
   // Only the cache file is left: the spool is gone.
   size_t files = 0;
@@ -212,9 +217,11 @@ TEST(TeachMemory, ADamagedCacheIsNeverUsed) {
   const cv::Mat j3 = built->image(3).clone();
   const std::string path = built->path();
   const long size = static_cast<long>(std::filesystem::file_size(path));
-  // Layout (teach_memory.cpp): header, key, entries, coarse descriptors, then the J's, each 64-byte aligned.
+  // Layout (teach_memory.cpp): header, key, entries, descriptors (coarse then appearance, per J), then the J's,
+  // each block 64-byte aligned.
   const long stride = (static_cast<long>(built->width()) * built->height() + 63) / 64 * 64;
-  const long coarse_bytes = static_cast<long>(built->coarse_width()) * built->coarse_height() * 4;
+  const long appearance_bytes = static_cast<long>(kAppearanceWidth) * kAppearanceHeight * 4;
+  const long coarse_bytes = static_cast<long>(built->coarse_width()) * built->coarse_height() * 4 + appearance_bytes;
   const long images = size - 10 * stride;
   auto flip = [&](long offset) {
     FILE* f = std::fopen(path.c_str(), "r+b");
@@ -248,6 +255,13 @@ TEST(TeachMemory, ADamagedCacheIsNeverUsed) {
     EXPECT_THROW((void)m->coarse(7), Error);
   }
   flip(images - (10 - 7) * coarse_bytes + 8);
+  flip(images - (10 - 5) * coarse_bytes - 20);  // the appearance of J 4 (the last floats of its block)
+  {
+    auto m = TeachMemory::open(seq, p, TeachMemoryOptions{dir});
+    EXPECT_NO_THROW((void)m->coarse(5));
+    EXPECT_THROW((void)m->appearance(4), Error);
+  }
+  flip(images - (10 - 5) * coarse_bytes - 20);
   // The entry table (10 entries of 48 bytes, 64-aligned, just before the coarse descriptors), then the key.
   for (const long offset : {images - 10 * coarse_bytes - 512 + 20, 200L}) {
     flip(offset);

@@ -137,6 +137,35 @@ DifferenceImageBuilder::DifferenceImageBuilder(const DifferenceParams& params) :
   table_ = threshold_table(params_);
 }
 
+cv::Mat appearance_thumbnail(const cv::Mat& frame) {
+  cv::Mat lum = frame.channels() == 1 ? frame : luminance(frame);
+  cv::Mat out;
+  cv::resize(lum, out, cv::Size(kAppearanceWidth, kAppearanceHeight), 0, 0, cv::INTER_AREA);
+  return out;
+}
+
+void appearance_descriptor(const cv::Mat& thumbnail, float* out) {
+  constexpr int n = kAppearanceWidth * kAppearanceHeight;
+  std::fill(out, out + n, 0.0f);
+  if (thumbnail.empty()) return;
+  if (thumbnail.type() != CV_8UC1 || thumbnail.cols != kAppearanceWidth || thumbnail.rows != kAppearanceHeight)
+    throw InputError("appearance thumbnail must be CV_8UC1 " + std::to_string(kAppearanceWidth) + "x" +
+                     std::to_string(kAppearanceHeight));
+  double sum = 0, sq = 0;
+  for (int y = 0; y < kAppearanceHeight; ++y)
+    for (int x = 0; x < kAppearanceWidth; ++x) {
+      const double v = thumbnail.at<std::uint8_t>(y, x);
+      sum += v;
+      sq += v * v;
+    }
+  const double mean = sum / n, var = sq / n - mean * mean;
+  if (!(var > 1e-6)) return;
+  const double inv = 1.0 / std::sqrt(var);
+  for (int y = 0; y < kAppearanceHeight; ++y)
+    for (int x = 0; x < kAppearanceWidth; ++x)
+      out[y * kAppearanceWidth + x] = static_cast<float>((thumbnail.at<std::uint8_t>(y, x) - mean) * inv);
+}
+
 void DifferenceImageBuilder::reset() {
   previous_.release();
   accumulated_.release();
@@ -151,6 +180,9 @@ std::optional<DifferenceImage> DifferenceImageBuilder::push(const cv::Mat& frame
   // so the caller may reuse its frame buffer.
   luminance_into(frame, spare_);
   cv::Mat lum = spare_;
+  // The appearance of the frame that completes a J, from its camera-resolution luminance (before blur/downscale).
+  cv::Mat appearance;
+  if (!previous_.empty() && diffs_ + 1 >= params_.tau) appearance = appearance_thumbnail(lum);
   if (camera_size_.area() == 0) {
     camera_size_ = lum.size();
     levels_ = area_levels_for(params_, lum.cols, lum.rows);
@@ -204,6 +236,7 @@ std::optional<DifferenceImage> DifferenceImageBuilder::push(const cv::Mat& frame
   out.first_stamp = first_stamp_;
   out.last_frame = camera_frame;
   out.last_stamp = stamp;
+  out.appearance = appearance;
   accumulated_.setTo(0);
   diffs_ = 0;
   first_frame_ = camera_frame;  // the last frame of J_k is the first frame of J_{k+1}

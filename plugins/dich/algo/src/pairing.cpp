@@ -86,6 +86,7 @@ void PairingTracker::reset() {
   set_state(b_, m_, 1.0, rate_sd * rate_sd, 0.0);
   rejected_.clear();
   unsupported_ = 0;
+  agree_streak_ = 0;
   next_k_ = 0;
   energy_.clear();
   last_ = PairingResult{};
@@ -348,48 +349,15 @@ PairingTracker::Fit PairingTracker::fit(const std::vector<Point>& pts, std::uint
   return best;
 }
 
-bool PairingTracker::global_search(size_t& evaluations) {
-  const GlobalSearchParams& g = p_.global;
-  report_ = GlobalSearchReport{};
-  report_.ran = true;
-  const size_t first = history_.size() > static_cast<size_t>(p_.w_r) ? history_.size() - p_.w_r : 0;
+// Coarse place map: for teach image i and recent repeat image e (from `first`), the max over horizontal shifts
+// of the Pearson correlation of the overlapping coarse descriptor parts (at least 0). Repeat statistics per
+// (entry, shift) are shared by every teach image.
+void PairingTracker::coarse_map(size_t first, std::vector<float>& C) const {
   const size_t E = history_.size() - first;
   const std::int64_t n = static_cast<std::int64_t>(teach_->size());
   const int cw = teach_->coarse_width(), ch = teach_->coarse_height();
-  const int S = std::min(g.coarse_shift, cw - 1);
+  const int S = std::min(p_.global.coarse_shift, cw - 1);
   const int nshift = 2 * S + 1;
-
-  if (g.exhaustive_below > 0 && n <= g.exhaustive_below) {
-    // Short record: the full map over the whole record, then the ordinary fit. Later steps reuse the cells.
-    evaluations += ensure(0, n, first);
-    const std::vector<Point> pts = points(0, n, first, nullptr, nullptr);
-    const Fit f = fit(pts, history_.back().j ^ 0xA5A5ULL << 24);
-    GlobalCandidate cand;
-    cand.fit_ok = f.ok;
-    cand.m = f.m;
-    cand.b = f.b;
-    cand.slope = f.m;
-    cand.end_teach = f.m * history_.back().k + f.b;
-    cand.inlier_columns = f.ok ? f.inlier_columns : 0;
-    cand.quality = f.score;
-    report_.candidates.push_back(cand);
-    if (!f.ok) return false;
-    report_.best = report_.guess = 0;
-    // Confidence = the fit's inlier column fraction. (Measured on the corridor and on derived dashcam repeats:
-    // also demanding that the winner stand out from the best distinct runner-up kept correct answers back on the
-    // aliased corridor and changed nothing on distinctive places; a wrong lock is caught by the trend's gate and
-    // the re-search instead.)
-    report_.confidence = static_cast<double>(f.inlier_columns) / static_cast<double>(E);
-    report_.confident = report_.confidence >= g.min_confidence && static_cast<int>(E) >= g.min_columns;
-    if (report_.confident) {
-      m_ = f.m;
-      b_ = f.b;
-    }
-    return report_.confident;
-  }
-
-  // (1) Coarse map: max over horizontal shifts of the Pearson correlation of the overlapping descriptor parts.
-  // Repeat statistics per (entry, shift) are shared by every teach image.
   struct Stat {
     double sum, sq;
   };
@@ -408,7 +376,6 @@ bool PairingTracker::global_search(size_t& evaluations) {
       rstat[e * nshift + (s + S)] = {a, b};
     }
   }
-  std::vector<float> C(static_cast<size_t>(n) * E, 0.0f);
   tbb::parallel_for(std::int64_t(0), n, [&](std::int64_t i) {
     const float* t = teach_->coarse(static_cast<size_t>(i));
     for (int s = -S; s <= S; ++s) {
@@ -438,19 +405,115 @@ bool PairingTracker::global_search(size_t& evaluations) {
       }
     }
   });
-  // Column z-scores.
+}
+
+// Appearance map: for teach image i and recent repeat image e, minus the smallest mean absolute difference of
+// the standardised thumbnails over horizontal shifts of up to appearance_shift pixels (overlap only). A J
+// without a thumbnail (all zeros) gives a flat column or row, i.e. no evidence after the z-scores.
+void PairingTracker::appearance_map(size_t first, std::vector<float>& A) const {
+  const size_t E = history_.size() - first;
+  const std::int64_t n = static_cast<std::int64_t>(teach_->size());
+  const int W = kAppearanceWidth, H = kAppearanceHeight, S = p_.global.appearance_shift;
+  tbb::parallel_for(std::int64_t(0), n, [&](std::int64_t i) {
+    const float* t = teach_->appearance(static_cast<size_t>(i));
+    for (size_t e = 0; e < E; ++e) {
+      const float* r = history_[first + e].appearance.data();
+      float best = std::numeric_limits<float>::max();
+      for (int s = -S; s <= S; ++s) {
+        // repeat column c + s shows what teach column c shows (content moved right by s)
+        const int c0 = std::max(0, -s), c1 = std::min(W, W - s);
+        float d = 0;
+        for (int y = 0; y < H; ++y)
+          for (int c = c0; c < c1; ++c) d += std::abs(t[y * W + c] - r[y * W + c + s]);
+        best = std::min(best, d / static_cast<float>(H * (c1 - c0)));
+      }
+      A[static_cast<size_t>(i) * E + e] = -best;
+    }
+  });
+}
+
+// Each column (repeat image) of an n x E map to mean 0, sd 1 over the teach images (flat: all 0).
+void PairingTracker::zscore_columns(std::vector<float>& M, std::int64_t n, size_t E) {
   for (size_t e = 0; e < E; ++e) {
     double mean = 0, sq = 0;
-    for (std::int64_t i = 0; i < n; ++i) mean += C[i * E + e];
+    for (std::int64_t i = 0; i < n; ++i) mean += M[i * E + e];
     mean /= n;
-    for (std::int64_t i = 0; i < n; ++i) sq += (C[i * E + e] - mean) * (C[i * E + e] - mean);
+    for (std::int64_t i = 0; i < n; ++i) sq += (M[i * E + e] - mean) * (M[i * E + e] - mean);
     const double sd = std::sqrt(sq / n);
-    for (std::int64_t i = 0; i < n; ++i) C[i * E + e] = sd > 1e-9 ? static_cast<float>((C[i * E + e] - mean) / sd) : 0.0f;
+    for (std::int64_t i = 0; i < n; ++i) M[i * E + e] = sd > 1e-9 ? static_cast<float>((M[i * E + e] - mean) / sd) : 0.0f;
+  }
+}
+
+bool PairingTracker::global_search(size_t& evaluations) {
+  const GlobalSearchParams& g = p_.global;
+  report_ = GlobalSearchReport{};
+  report_.ran = true;
+  const size_t first = history_.size() > static_cast<size_t>(p_.w_r) ? history_.size() - p_.w_r : 0;
+  const size_t E = history_.size() - first;
+  const std::int64_t n = static_cast<std::int64_t>(teach_->size());
+  // Short records are searched on the full similarity over the whole record (later steps reuse the cells); it
+  // does not depend on the coarse descriptor, which a J without a clear structure at 8x8 blocks does not support.
+  const bool exhaustive = g.exhaustive_below > 0 && n <= g.exhaustive_below;
+
+  if (exhaustive && g.appearance_weight <= 0) {
+    // Without the appearance (thesis preset): the full map over the whole record, then the ordinary fit.
+    evaluations += ensure(0, n, first);
+    const std::vector<Point> pts = points(0, n, first, nullptr, nullptr);
+    const Fit f = fit(pts, history_.back().j ^ 0xA5A5ULL << 24);
+    GlobalCandidate cand;
+    cand.fit_ok = f.ok;
+    cand.m = f.m;
+    cand.b = f.b;
+    cand.slope = f.m;
+    cand.end_teach = f.m * history_.back().k + f.b;
+    cand.inlier_columns = f.ok ? f.inlier_columns : 0;
+    cand.quality = f.score;
+    report_.candidates.push_back(cand);
+    if (!f.ok) return false;
+    report_.best = report_.guess = 0;
+    // Confidence = the fit's inlier column fraction. (Measured on the corridor and on derived dashcam repeats:
+    // also demanding that the winner stand out from the best distinct runner-up kept correct answers back on the
+    // aliased corridor and changed nothing on distinctive places; a wrong lock is caught by the trend's gate and
+    // the re-search instead.)
+    report_.confidence = static_cast<double>(f.inlier_columns) / static_cast<double>(E);
+    report_.confident = report_.confidence >= g.min_confidence && static_cast<int>(E) >= g.min_columns;
+    if (report_.confident) {
+      m_ = f.m;
+      b_ = f.b;
+    }
+    return report_.confident;
+  }
+
+  // (1) The place map C (teach image x recent repeat image), z-scored per repeat column.
+  std::vector<float> C(static_cast<size_t>(n) * E, 0.0f);
+  if (exhaustive) {
+    evaluations += ensure(0, n, first);
+    for (std::int64_t i = 0; i < n; ++i)
+      for (size_t e = 0; e < E; ++e) C[static_cast<size_t>(i) * E + e] = s_of(history_[first + e], i);
+  } else {
+    coarse_map(first, C);
+  }
+  zscore_columns(C, n, E);
+  // (1b) The camera frames' appearance beside the difference images: they fail in different places.
+  if (g.appearance_weight > 0) {
+    std::vector<float> A(static_cast<size_t>(n) * E, 0.0f);
+    appearance_map(first, A);
+    zscore_columns(A, n, E);
+    for (size_t x = 0; x < C.size(); ++x) C[x] += static_cast<float>(g.appearance_weight) * A[x];
   }
   // (2) Line search: lines through (j_e, i_end - m*(j_last - j_e)).
   const double jl = history_.back().k;
   std::vector<double> end_score(n, -1e300), end_slope(n, 1.0);
-  for (double m : g.slopes) {
+  // The exhaustive map is searched over a fine grid of the allowed slopes (a line's far end moves by at most one
+  // teach image from one to the next), the coarse one over the configured slopes.
+  std::vector<double> slopes = g.slopes;
+  if (exhaustive) {
+    const double span = std::max(1.0, jl - history_[first].k);
+    const int steps = std::clamp(static_cast<int>(std::ceil((p_.slope_max - p_.slope_min) * span)), 1, 256);
+    slopes.clear();
+    for (int q = 0; q <= steps; ++q) slopes.push_back(p_.slope_min + (p_.slope_max - p_.slope_min) * q / steps);
+  }
+  for (double m : slopes) {
     if (m < p_.slope_min || m > p_.slope_max) continue;
     for (std::int64_t ie = 0; ie < n; ++ie) {
       double sc = 0;
@@ -501,8 +564,11 @@ bool PairingTracker::global_search(size_t& evaluations) {
 
     const Fit f = fit(points(0, 0, first, &blo, &bhi), history_.back().j ^ static_cast<std::uint64_t>(ie) << 20);
     cand.fit_ok = f.ok;
-    cand.m = f.ok ? f.m : cand.slope;
-    cand.b = f.ok ? f.b : ie - cand.slope * jl;
+    // On the exhaustive map the searched line itself is the estimate (it is scored on the full similarity and the
+    // appearance, where the band's refit sees the similarity alone); the refit verifies it.
+    const bool refit = f.ok && !exhaustive;
+    cand.m = refit ? f.m : cand.slope;
+    cand.b = refit ? f.b : ie - cand.slope * jl;
     cand.inlier_columns = f.ok ? f.inlier_columns : 0;
     // Quality: mean over columns of the best S near the line, per aROI.
     double q = 0, arois = 0;
@@ -525,22 +591,72 @@ bool PairingTracker::global_search(size_t& evaluations) {
       }
     }
     cand.quality = arois > 0 ? q / arois : 0.0;
+    // Line score: mean over columns of the best place-map value near the line (appearance included).
+    double ls = 0;
+    for (size_t e = 0; e < E; ++e) {
+      const double li = cand.m * history_[first + e].k + cand.b;
+      float bestv = -std::numeric_limits<float>::max();
+      for (std::int64_t i = std::max<std::int64_t>(0, std::llround(li - p_.inlier_distance));
+           i <= std::min<std::int64_t>(n - 1, std::llround(li + p_.inlier_distance)); ++i)
+        bestv = std::max(bestv, C[static_cast<size_t>(i) * E + e]);
+      ls += bestv > -std::numeric_limits<float>::max() ? bestv : 0.0f;
+    }
+    cand.line_score = ls / static_cast<double>(E);
     report_.candidates.push_back(cand);
   }
   if (report_.candidates.empty()) return false;
   report_.background = bg_n ? bg_sum / bg_n : 0.0;
+  // Candidates are ranked by their mean best similarity per aROI along the verified line; on the exhaustive map,
+  // which holds the full similarity everywhere, by the line score, which also weighs the appearance.
+  const auto rank = [&](const GlobalCandidate& c) { return exhaustive ? c.coarse_score : c.quality; };
   int best = -1, guess = -1;
   for (int k = 0; k < static_cast<int>(report_.candidates.size()); ++k) {
-    if (report_.candidates[k].fit_ok && (best < 0 || report_.candidates[k].quality > report_.candidates[best].quality))
+    if (report_.candidates[k].fit_ok && (best < 0 || rank(report_.candidates[k]) > rank(report_.candidates[best])))
       best = k;
-    if (guess < 0 || report_.candidates[k].quality > report_.candidates[guess].quality) guess = k;
+    if (guess < 0 || rank(report_.candidates[k]) > rank(report_.candidates[guess])) guess = k;
   }
   report_.best = best;
   // A verified line beats an unverified one (a single image has no line to verify: its best place is the guess).
-  // A guess must stand out from the background of the verified bands (blank images give none).
+  // A guess must stand out from the background (of the verified bands; of the z-scored map: 0); blank images
+  // give none.
   report_.guess = best >= 0 ? best : guess;
-  if (report_.guess >= 0 && !(report_.candidates[static_cast<size_t>(report_.guess)].quality > report_.background)) report_.guess = -1;
+  if (report_.guess >= 0) {
+    const GlobalCandidate& gc = report_.candidates[static_cast<size_t>(report_.guess)];
+    if (!(exhaustive ? gc.coarse_score > 0 : gc.quality > report_.background)) report_.guess = -1;
+  }
   if (best < 0) return false;
+  if (exhaustive) {
+    // Confidence = the fraction of the columns whose own strongest candidates (over the whole record) include one
+    // on the winner's line. (Measured on the corridor and on derived dashcam repeats: also demanding that the
+    // winner stand out from the best distinct runner-up kept correct answers back on the aliased corridor and
+    // changed nothing on distinctive places; a wrong lock is caught by the trend's gate and the re-search.)
+    const GlobalCandidate& bc = report_.candidates[static_cast<size_t>(best)];
+    const std::vector<Point> pts = points(0, n, first, nullptr, nullptr);
+    int cols = 0;
+    for (size_t q = 0; q < pts.size();) {
+      const int col = pts[q].col;
+      bool on = false;
+      for (; q < pts.size() && pts[q].col == col; ++q) on = on || std::abs(pts[q].i - (bc.m * pts[q].k + bc.b)) <= p_.inlier_distance;
+      cols += on;
+    }
+    report_.confidence = static_cast<double>(cols) / static_cast<double>(E);
+    // Or confirmed by the following images: the best line of min_columns searches in a row points at the same
+    // place (each one's newest position within the inlier distance of the one before, carried along its slope).
+    const double end = bc.m * jl + bc.b;
+    const bool agrees = agree_streak_ > 0 && std::abs(end - (agree_end_ + agree_m_ * (jl - agree_k_))) <= p_.inlier_distance;
+    agree_streak_ = agrees ? agree_streak_ + 1 : 1;
+    agree_end_ = end;
+    agree_m_ = bc.m;
+    agree_k_ = jl;
+    if (g.confirm_searches > 0 && agree_streak_ >= g.confirm_searches) report_.confidence = std::max(report_.confidence, g.min_confidence);
+    report_.confident = report_.confidence >= g.min_confidence && static_cast<int>(E) >= g.min_columns;
+    if (report_.confident) {
+      m_ = bc.m;
+      b_ = bc.b;
+      agree_streak_ = 0;  // a later re-search starts its own run
+    }
+    return report_.confident;
+  }
   const GlobalCandidate& bc = report_.candidates[best];
   double second = report_.background;
   for (int k = 0; k < static_cast<int>(report_.candidates.size()); ++k) {
@@ -599,6 +715,8 @@ PairingResult PairingTracker::push(const DifferenceImage& repeat) {
   next_k_ += 1;
   en.features = make_repeat_features(repeat.image, aroi_);
   coarse_descriptor(repeat.image, en.coarse);
+  en.appearance.resize(static_cast<size_t>(kAppearanceWidth) * kAppearanceHeight);
+  appearance_descriptor(repeat.appearance, en.appearance.data());
   history_.push_back(std::move(en));
   while (history_.size() > static_cast<size_t>(p_.w_r)) history_.pop_front();
 

@@ -68,6 +68,11 @@ void GlobalSearchParams::validate() const {
   if (candidates < 1) fail("PairingParams.global.candidates", ">= 1", candidates);
   if (candidate_separation < 1) fail("PairingParams.global.candidate_separation", ">= 1", candidate_separation);
   if (margin < 0) fail("PairingParams.global.margin", ">= 0", margin);
+  if (!(appearance_weight >= 0.0) || !std::isfinite(appearance_weight))
+    fail("PairingParams.global.appearance_weight", "finite and >= 0 (0 = off)", appearance_weight);
+  if (appearance_shift < 0 || appearance_shift > kAppearanceWidth / 4)
+    fail("PairingParams.global.appearance_shift", "in 0..4", appearance_shift);
+  if (confirm_searches < 0) fail("PairingParams.global.confirm_searches", ">= 0 (0 = off)", confirm_searches);
   if (exhaustive_below < 0) fail("PairingParams.global.exhaustive_below", ">= 0 (0 = never)", exhaustive_below);
   if (!(min_confidence >= 0.0 && min_confidence <= 1.0))
     fail("PairingParams.global.min_confidence", "in [0, 1]", min_confidence);

@@ -21,14 +21,18 @@ namespace dich {
 namespace {
 
 constexpr char kMagic[8] = {'D', 'I', 'C', 'H', 'T', 'M', '0', '1'};
-// Version 2 added the checks, version 3 fixed their handling of a block's last bytes; files of other versions
-// are not read (the key text changes with the version, so they are simply not found) and are rebuilt.
-constexpr std::uint32_t kVersion = 3;
+// Version 2 added the checks, version 3 fixed their handling of a block's last bytes, version 4 added the
+// appearance descriptor after each coarse descriptor; files of other versions are not read (the key text changes
+// with the version, so they are simply not found) and are rebuilt.
+constexpr std::uint32_t kVersion = 4;
+// Floats per teach image after its coarse descriptor: the standardised appearance thumbnail.
+constexpr size_t kAppearanceFloats = static_cast<size_t>(kAppearanceWidth) * kAppearanceHeight;
 
 struct Header {
   char magic[8];
   std::uint32_t version;
-  std::uint32_t width, height, coarse_w, coarse_h, reserved;
+  std::uint32_t width, height, coarse_w, coarse_h;
+  std::uint32_t appearance_floats;  // after each coarse descriptor (kAppearanceFloats)
   std::uint64_t count;
   std::uint64_t key_hash;
   std::uint64_t key_offset, key_len;
@@ -40,7 +44,7 @@ struct Entry {
   std::uint64_t index, first_frame, last_frame;
   double first_stamp, last_stamp;
   std::uint32_t nonzero;
-  std::uint32_t check;  // image_check() of this J and its coarse descriptor: checked on first use
+  std::uint32_t check;  // image_check() of this J and its descriptors: checked on first use
 };
 static_assert(sizeof(Entry) == 48);
 
@@ -94,9 +98,14 @@ std::uint64_t header_checksum(const std::uint8_t* base, const Header& stored) {
   return head ^ (rest * 0x9E3779B97F4A7C15ULL + 0x632BE59BD9B4E019ULL);
 }
 
-// 32-bit check of teach image k: its J bytes and its coarse descriptor.
+// Bytes per teach image of the descriptor block: the coarse descriptor, then the appearance.
+size_t descriptor_bytes(const Header& h) {
+  return (static_cast<size_t>(h.coarse_w) * h.coarse_h + h.appearance_floats) * sizeof(float);
+}
+
+// 32-bit check of teach image k: its J bytes and its descriptors.
 std::uint32_t image_check(const std::uint8_t* base, const Header& h, size_t k) {
-  const size_t coarse_bytes = static_cast<size_t>(h.coarse_w) * h.coarse_h * sizeof(float);
+  const size_t coarse_bytes = descriptor_bytes(h);
   const std::uint64_t a = store_checksum(base + h.images_offset + k * h.image_stride, static_cast<size_t>(h.width) * h.height);
   const std::uint64_t b = store_checksum(base + h.coarse_offset + k * coarse_bytes, coarse_bytes);
   const std::uint64_t x = a ^ (b * 0x9E3779B97F4A7C15ULL) ^ k;
@@ -117,7 +126,7 @@ void seal(std::uint8_t* base, const Header& h) {
 }
 
 std::string key_text(const std::string& identity, const DifferenceParams& p, size_t frames) {
-  return "dich-teach-v3|" + identity + "|" + p.describe() + "|frames=" + std::to_string(frames);
+  return "dich-teach-v4|" + identity + "|" + p.describe() + "|frames=" + std::to_string(frames);
 }
 
 struct Layout {
@@ -134,6 +143,7 @@ Layout make_layout(size_t count, const DifferenceParams& p, const std::string& k
   h.height = static_cast<std::uint32_t>(p.height);
   h.coarse_w = static_cast<std::uint32_t>((p.width + TeachMemory::kCoarseBlock - 1) / TeachMemory::kCoarseBlock);
   h.coarse_h = static_cast<std::uint32_t>((p.height + TeachMemory::kCoarseBlock - 1) / TeachMemory::kCoarseBlock);
+  h.appearance_floats = static_cast<std::uint32_t>(kAppearanceFloats);
   h.count = count;
   h.key_hash = fnv1a(key);
   h.key_offset = align64(sizeof(Header));
@@ -141,7 +151,7 @@ Layout make_layout(size_t count, const DifferenceParams& p, const std::string& k
   h.entries_offset = align64(h.key_offset + key.size());
   h.coarse_offset = align64(h.entries_offset + count * sizeof(Entry));
   h.image_stride = align64(static_cast<size_t>(p.width) * p.height);
-  h.images_offset = align64(h.coarse_offset + count * h.coarse_w * h.coarse_h * sizeof(float));
+  h.images_offset = align64(h.coarse_offset + count * descriptor_bytes(h));
   h.file_size = h.images_offset + count * h.image_stride;
   L.total = h.file_size;
   return L;
@@ -164,17 +174,25 @@ Entry make_entry(const DifferenceImage& J, size_t k) {
   return e;
 }
 
-// Stores J as teach image k into the store slots (image, entry, coarse).
+// The descriptors of J stored after its entry: coarse, then appearance (zeros when J carries none).
+std::vector<float> descriptors(const DifferenceImage& J) {
+  std::vector<float> d;
+  coarse_descriptor(J.image, d);
+  const size_t c = d.size();
+  d.resize(c + kAppearanceFloats);
+  appearance_descriptor(J.appearance, d.data() + c);
+  return d;
+}
+
+// Stores J as teach image k into the store slots (image, entry, descriptors).
 void fill_slot(const DifferenceImage& J, std::uint8_t* base, const Header& h, size_t k) {
   std::uint8_t* img = base + h.images_offset + k * h.image_stride;
   for (int r = 0; r < J.image.rows; ++r)
     std::memcpy(img + static_cast<size_t>(r) * J.image.cols, J.image.ptr<std::uint8_t>(r), J.image.cols);
   const Entry e = make_entry(J, k);
   std::memcpy(base + h.entries_offset + k * sizeof(Entry), &e, sizeof e);
-  std::vector<float> coarse;
-  coarse_descriptor(J.image, coarse);
-  std::memcpy(base + h.coarse_offset + k * h.coarse_w * h.coarse_h * sizeof(float), coarse.data(),
-              coarse.size() * sizeof(float));
+  const std::vector<float> d = descriptors(J);
+  std::memcpy(base + h.coarse_offset + k * descriptor_bytes(h), d.data(), d.size() * sizeof(float));
 }
 
 void compute_all(const FrameSequence& seq, const DifferenceParams& p, size_t count, std::uint8_t* base,
@@ -289,6 +307,7 @@ void TeachMemory::attach(const std::uint8_t* base, size_t size) {
   height_ = static_cast<int>(h.height);
   coarse_w_ = static_cast<int>(h.coarse_w);
   coarse_h_ = static_cast<int>(h.coarse_h);
+  descriptor_floats_ = descriptor_bytes(h) / sizeof(float);
   image_stride_ = h.image_stride;
   entries_ = base + h.entries_offset;
   coarse_ = reinterpret_cast<const float*>(base + h.coarse_offset);
@@ -329,12 +348,14 @@ TeachImageInfo TeachMemory::info(size_t k) const {
 const float* TeachMemory::coarse(size_t k) const {
   if (k >= count_) throw InputError("teach memory: coarse " + std::to_string(k) + " of " + std::to_string(count_));
   verify(k);
-  return coarse_ + k * static_cast<size_t>(coarse_w_) * coarse_h_;
+  return coarse_ + k * descriptor_floats_;
 }
 
-size_t TeachMemory::bytes_per_image() const {
-  return image_stride_ + static_cast<size_t>(coarse_w_) * coarse_h_ * sizeof(float) + sizeof(Entry);
+const float* TeachMemory::appearance(size_t k) const {
+  return coarse(k) + static_cast<size_t>(coarse_w_) * coarse_h_;
 }
+
+size_t TeachMemory::bytes_per_image() const { return image_stride_ + descriptor_floats_ * sizeof(float) + sizeof(Entry); }
 
 std::shared_ptr<const TeachMemory> TeachMemory::from_images(const std::vector<DifferenceImage>& images,
                                                             const DifferenceParams& p) {
@@ -478,9 +499,8 @@ void TeachMemoryWriter::add(const DifferenceImage& J) {
   if (::pwrite(spool_->fd, J.image.data, bytes, static_cast<off_t>(k * bytes)) != static_cast<ssize_t>(bytes))
     throw Error("teach memory writer: cannot write " + spool_->images_path + ": " + errno_text());
   spool_->entries.push_back(make_entry(J, k));
-  std::vector<float> c;
-  coarse_descriptor(J.image, c);
-  spool_->coarse.insert(spool_->coarse.end(), c.begin(), c.end());
+  const std::vector<float> d = descriptors(J);
+  spool_->coarse.insert(spool_->coarse.end(), d.begin(), d.end());
 }
 
 std::string TeachMemoryWriter::finish(const std::string& identity, size_t frames) {

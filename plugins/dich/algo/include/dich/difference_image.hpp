@@ -24,7 +24,16 @@ struct DifferenceImage {
   std::uint64_t last_frame = 0;    ///< camera frame number of the last of its tau+1 frames.
   double first_stamp = 0.0;        ///< timestamp of first_frame (seconds, caller's clock).
   double last_stamp = 0.0;         ///< timestamp of last_frame.
+  /// Appearance of last_frame: its luminance area-averaged to kAppearanceWidth x kAppearanceHeight (CV_8UC1),
+  /// for the global search. Empty when not known (a J made by hand): the search then uses J alone.
+  cv::Mat appearance;
 };
+
+/// The appearance thumbnail of a luminance (or BGR) frame, as DifferenceImage::appearance.
+cv::Mat appearance_thumbnail(const cv::Mat& frame);
+/// A thumbnail as kAppearanceWidth x kAppearanceHeight floats standardised to mean 0, sd 1 (all 0 when the
+/// thumbnail is empty or flat: no evidence), row-major, into out.
+void appearance_descriptor(const cv::Mat& thumbnail, float* out);
 
 /// Luminance of an 8-bit BGR, BGRA or gray image per Eq. B.3 (0.299 R + 0.587 G + 0.114 B, OpenCV's
 /// 14-bit fixed-point rounding: within 1 grey level of the exact formula). Throws InputError otherwise.

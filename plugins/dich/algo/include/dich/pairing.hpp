@@ -86,6 +86,7 @@ struct GlobalCandidate {
   double end_teach = 0.0;     ///< teach index of the line at the newest repeat image
   double slope = 0.0;
   double quality = 0.0;       ///< mean best NCC per aROI along the verified line
+  double line_score = 0.0;    ///< mean best place-map z-score along the verified line (appearance included)
   bool fit_ok = false;
   double m = 0.0, b = 0.0;    ///< refitted line
   int inlier_columns = 0;
@@ -126,6 +127,7 @@ class PairingTracker {
     double k = 0;  // motion index
     RepeatFeatures features;
     std::vector<float> coarse;
+    std::vector<float> appearance;  // standardised thumbnail of its newest camera frame (all 0: none)
     std::unordered_map<std::uint32_t, float> s;  // teach index -> S(i, j)
   };
   struct Fit {
@@ -157,6 +159,9 @@ class PairingTracker {
   void kalman_step(const Fit& f, const std::vector<Point>& pts, int columns, PairingResult& res);
   void set_state(double x, double v, double pxx, double pvv, double pxv);
   bool global_search(size_t& evaluations);
+  void coarse_map(size_t first, std::vector<float>& C) const;
+  void appearance_map(size_t first, std::vector<float>& A) const;
+  static void zscore_columns(std::vector<float>& M, std::int64_t n, size_t E);
   std::pair<std::int64_t, std::int64_t> window_for(double centre) const;
 
   std::shared_ptr<const TeachMemory> teach_;
@@ -175,6 +180,9 @@ class PairingTracker {
   };
   std::vector<Rejected> rejected_;  // the current run of rejected fits
   int unsupported_ = 0;             // images in a row without a supported trend
+  // The exhaustive search's agreement run: searches in a row whose best line points at the same place.
+  int agree_streak_ = 0;
+  double agree_end_ = 0, agree_m_ = 1, agree_k_ = 0;
   double next_k_ = 0;
   std::deque<double> energy_;         // change (sum of J) of the recent moving J's
   PairingResult last_;                // the result held while standing

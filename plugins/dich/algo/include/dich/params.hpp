@@ -36,6 +36,11 @@ class InputError : public Error {
   using Error::Error;
 };
 
+/// Size of DifferenceImage::appearance, the thumbnail of a J's newest camera frame used by the global search
+/// (whatever the camera's aspect ratio: both runs come from the same camera).
+inline constexpr int kAppearanceWidth = 16;
+inline constexpr int kAppearanceHeight = 12;
+
 /// How a luminance change is turned into a thresholded map (Eq. 3.1-3.2).
 enum class LogRatioMode {
   absolute,      ///< |log(c+I_t) - log(c+I_{t-1})| > delta: brightening and darkening both count (2016 code).
@@ -159,6 +164,22 @@ struct GlobalSearchParams {
   /// Cheap for short records (corridor: 110 images x 20 columns), and it does not depend on the coarse
   /// descriptor, which a J without a clear structure at 8x8 blocks does not support.
   int exhaustive_below = 0;
+  /// Weight of the camera frames' appearance (DifferenceImage::appearance, a 16x12 thumbnail) beside the
+  /// difference images in the search's line scores: each map is z-scored per repeat column and they are added,
+  /// appearance times this weight. 0 = difference images alone (thesis).
+  /// Why: difference images and appearance fail in different places (measured on the real corridor, kidnapped
+  /// starts every 2nd image: the right place after 5 images for 53 % of the starts with difference images alone,
+  /// 51 % with thumbnails alone, 92 % with both), so together they localize within a few images.
+  double appearance_weight = 1.0;
+  /// Horizontal tolerance of the appearance match, in thumbnail pixels (one = 1/16 of the image width).
+  int appearance_shift = 1;
+  /// Exhaustive search: a place is also confirmed when this many searches in a row found their best line at it
+  /// (each one's newest position within the inlier distance of the one before, carried along its slope), the
+  /// "confirmed on the following images" of an aliased route where few columns' own peaks lie on the true line.
+  /// 0 = off. Measured on the real corridor (kidnapped starts every 3rd image, 20 images each): 3 confirms 77 %
+  /// of the starts by the 6th image, 4 confirms 55 % (94 % by the 10th); the corridor pair per query 0.955 and
+  /// 0.973 (the tracker that takes over lags where the guesses do not).
+  int confirm_searches = 4;
 
   void validate() const;
 };

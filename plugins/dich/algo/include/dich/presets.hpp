@@ -23,6 +23,8 @@ inline void apply_thesis_behaviour(LocalizerParams& p) {
   p.pairing.min_columns = 5;
   p.pairing.global.min_columns = 10;
   p.pairing.global.report_guess = false;
+  p.pairing.global.appearance_weight = 0.0;
+  p.pairing.global.confirm_searches = 0;
   p.shift.rate_max = 0.0;
   p.shift.half_life = 0.0;
   p.shift.peak_floor = 0.0;

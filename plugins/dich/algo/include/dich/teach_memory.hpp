@@ -2,7 +2,8 @@
 // teach record and kept in a cache file that is memory-mapped on later start-ups.
 //
 // Storage per teach J: the 8-bit J itself (49152 bytes at 256x192), a coarse descriptor of 8x8 block sums
-// (32x24 floats, 3 KB, used by the global search) and a 48-byte entry (index, frames, stamps): ~52 KB, against
+// (32x24 floats, 3 KB, used by the global search), the appearance of its newest camera frame (16x12 floats,
+// 768 bytes, also for the global search) and a 48-byte entry (index, frames, stamps): ~53 KB, against
 // ~1.5 MB of the 2016 code. Nothing else is stored: integral images and padded copies are derived on demand
 // (TeachFeatureCache) for the few teach images a pairing window needs.
 //
@@ -107,6 +108,9 @@ class TeachMemory {
   const float* coarse(size_t k) const;
   int coarse_width() const { return coarse_w_; }
   int coarse_height() const { return coarse_h_; }
+  /// Appearance descriptor of J_k (appearance_descriptor() of its thumbnail): kAppearanceWidth x
+  /// kAppearanceHeight floats, all 0 when the J carried no thumbnail.
+  const float* appearance(size_t k) const;
   const DifferenceParams& params() const { return params_; }
   /// True when open() found a valid cache file instead of computing.
   bool from_cache() const { return from_cache_; }
@@ -132,6 +136,7 @@ class TeachMemory {
   size_t count_ = 0;
   int width_ = 0, height_ = 0, coarse_w_ = 0, coarse_h_ = 0;
   size_t image_stride_ = 0;
+  size_t descriptor_floats_ = 0;  // coarse + appearance floats per teach image
   const std::uint8_t* base_ = nullptr;
   size_t size_ = 0;
   const std::uint8_t* entries_ = nullptr;
