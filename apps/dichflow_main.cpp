@@ -10,12 +10,17 @@
 #include <CLI/CLI.hpp>
 
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
+#include <condition_variable>
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
+#include <mutex>
 #include <new>
 #include <pthread.h>
 #include <thread>
@@ -125,10 +130,14 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   Common common;
   app.add_option("--plugin-path", common.plugin_dirs, "Extra plugin directory, searched first (repeatable)")->type_name("DIR");
-  app.add_option("--log-level", common.log_level, "trace, debug, info, warn, error or off (default: DICHFLOW_LOG, else info)")->capture_default_str();
+  app.add_option("--log-level", common.log_level,
+                 "trace, debug, info, warn, error or off, for all; and per plugin, stage type or stage name: "
+                 "warn,dich=debug,tfrog=trace (later entries win; default: DICHFLOW_LOG, else info)")
+      ->type_name("LEVEL[,PATTERN=LEVEL]...")
+      ->capture_default_str();
   std::string log_file, log_format = "text";
   app.add_option("--log-file", log_file, "Also write the log to this file (appended)")->type_name("FILE");
-  app.add_option("--log-format", log_format, "text, or json: one JSON object per line (time, level, message)")->check(CLI::IsMember({"text", "json"}))->capture_default_str();
+  app.add_option("--log-format", log_format, "text, or json: one JSON object per line (time, level, message)")->check(CLI::IsMember({"text", "json"}))->type_name("text|json")->capture_default_str();
   app.fallthrough();
 
   std::string graph_file, stage_type;
@@ -141,6 +150,13 @@ int main(int argc, char** argv) {
   run->add_option("--set", sets, "Override a variable (name=value) or a stage parameter (stage.param=value)")->type_name("KEY=VALUE");
   run->add_option("--params", params_files, "YAML file of NAME: VALUE / STAGE.PARAM: VALUE lines (repeatable; --set wins)")->type_name("FILE");
   run->add_flag("--stats", stats, "Print per-stage calls and times, queue drops and end-to-end latency at the end");
+  double stats_every = 0;
+  std::string stats_file;
+  run->add_option("--stats-every", stats_every, "Also print the statistics every SECONDS while the graph runs (a live robot's stage times and drops)")
+      ->type_name("SECONDS")
+      ->check(CLI::Range(0.1, 86400.0));
+  run->add_option("--stats-file", stats_file, "Append the statistics (--stats, --stats-every) to FILE instead of printing them on stderr")
+      ->type_name("FILE");
   bool update_goldens = false;
   run->add_flag("--update-goldens", update_goldens,
                 "Write the golden files of test.golden stages from this run instead of comparing (same as DICHFLOW_UPDATE_GOLDENS=1)");
@@ -190,11 +206,24 @@ int main(int argc, char** argv) {
   inspect->add_option("type", stage_type, "Stage or resource type, e.g. dich.pairing")->required();
   inspect->add_flag("--json", json, "Machine-readable output");
 
-  // Every subcommand's --help says which options the command as a whole takes (CLI11 lists only its own).
-  const std::string global_options =
-      "\nGlobal options (before or after the command): --plugin-path DIR (repeatable), --log-level trace|debug|info|warn|error|off, "
-      "--log-file FILE, --log-format text|json, --help, --version. Exit codes: 0 ok; 1 the graph failed while running; 2 usage error or invalid graph; 3 plugin problem; "
-      "130 stopped by a signal.";
+  // Every subcommand's --help says which options the command as a whole takes (CLI11 lists only its own), listed
+  // from the options themselves so that a new one cannot be forgotten here.
+  std::string global_options = "\nGlobal options (before or after the command): ", global_flags;
+  std::vector<std::string> global_with_value;  // skipped with their value when looking for the command
+  for (const CLI::Option* o : app.get_options()) {
+    if (o->get_lnames().empty()) continue;
+    const std::string name = "--" + o->get_lnames().front();
+    if (o->get_type_name().empty()) {  // --help, --version: last
+      global_flags += ", " + name;
+      continue;
+    }
+    global_with_value.push_back(name);
+    const std::string type = o->get_type_name();  // "text|json:{text,json}": without its validator's part
+    global_options += (global_with_value.size() > 1 ? ", " : "") + name + " " + type.substr(0, type.find(':')) +
+                      (o->get_items_expected_max() > 1 ? " (repeatable)" : "");
+  }
+  global_options += global_flags + ". Exit codes: 0 ok; 1 the graph failed while running; 2 usage error or invalid graph; 3 plugin problem; "
+                    "130 stopped by a signal.";
   std::vector<std::string> commands;
   for (auto* sub : app.get_subcommands([](CLI::App*) { return true; })) {
     sub->footer(global_options);
@@ -203,7 +232,7 @@ int main(int argc, char** argv) {
   // A mistyped command: say which one was meant (CLI11 would only say the argument was not expected).
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
-    if (a == "--plugin-path" || a == "--log-level" || a == "--log-file" || a == "--log-format") { ++i; continue; }
+    if (std::find(global_with_value.begin(), global_with_value.end(), a) != global_with_value.end()) { ++i; continue; }
     if (!a.empty() && a[0] == '-') continue;
     if (std::find(commands.begin(), commands.end(), a) == commands.end()) {
       auto near = dichflow::nearest_names(a, commands);
@@ -228,16 +257,17 @@ int main(int argc, char** argv) {
     return kExitInvalid;
   }
 
-  // DICHFLOW_LOG=LEVEL gives the level when --log-level does not.
-  bool level_given = false;
-  for (int i = 1; i < argc; ++i) level_given = level_given || std::string(argv[i]).rfind("--log-level", 0) == 0;
-  if (const char* env = std::getenv("DICHFLOW_LOG"); env && *env && !level_given) {
-    dichflow::LogLevel l;
-    if (!dichflow::parse_log_level(env, l)) {
-      std::cerr << "error: DICHFLOW_LOG=" << env << ": expected trace, debug, info, warn, error or off\n";
-      return kExitInvalid;
-    }
+  // DICHFLOW_LOG gives the levels when --log-level does not (the same form: LEVEL[,PATTERN=LEVEL]...).
+  std::string levels_from = "--log-level " + common.log_level;
+  if (const char* env = std::getenv("DICHFLOW_LOG"); env && *env && app.count("--log-level") == 0) {
     common.log_level = env;
+    levels_from = std::string("DICHFLOW_LOG=") + env;
+  }
+  try {
+    dichflow::set_log_levels(common.log_level);
+  } catch (const std::invalid_argument& e) {
+    std::cerr << "error: " << levels_from << ": " << e.what() << "\n";
+    return kExitInvalid;
   }
   try {
     dichflow::configure_log_output(log_file, log_format == "json");
@@ -245,12 +275,6 @@ int main(int argc, char** argv) {
     std::cerr << "error: --log-file " << log_file << ": " << e.what() << "\n";
     return kExitInvalid;
   }
-  dichflow::LogLevel level;
-  if (!dichflow::parse_log_level(common.log_level, level)) {
-    std::cerr << "error: --log-level " << common.log_level << ": expected trace, debug, info, warn, error or off\n";
-    return kExitInvalid;
-  }
-  dichflow::set_log_level(level);
 
   // Read by test.golden when it is configured (also from graph tests and harness runs that set it themselves).
   if (update_goldens) ::setenv("DICHFLOW_UPDATE_GOLDENS", "1", 1);
@@ -329,7 +353,9 @@ int main(int argc, char** argv) {
     auto near = dichflow::nearest_names(stage_type, names);
     std::cerr << "error: no stage or resource type '" << stage_type << "'";
     if (!near.empty()) std::cerr << "; did you mean '" << near.front() << "'?";
-    std::cerr << "\n  (`dichflow plugins` lists them all)\n";
+    std::cerr << "\n  searched:";
+    for (auto& [d, origin] : engine.search_path()) std::cerr << "\n    " << d << "  (" << origin << ")";
+    std::cerr << "\n  (`dichflow plugins` lists the types found; a plugin of your own: --plugin-path DIR or DICHFLOW_PLUGIN_PATH)\n";
     return kExitPlugin;
   }
 
@@ -390,6 +416,48 @@ int main(int argc, char** argv) {
   dichflow::RunOptions options;
   options.collect_stats = true;
   options.drain_timeout = std::chrono::milliseconds(static_cast<long>(drain_timeout * 1000));
+  // --stats-every: the table so far, every SECONDS, from a thread of its own while the graph runs.
+  std::ofstream stats_out;
+  if (!stats_file.empty()) {
+    stats_out.open(stats_file, std::ios::app);
+    if (!stats_out) {
+      std::cerr << "error: --stats-file " << stats_file << ": cannot open it for appending: " << std::strerror(errno) << "\n";
+      finish_signals();
+      return kExitInvalid;
+    }
+  }
+  std::ostream& stats_to = stats_file.empty() ? std::cerr : stats_out;
+  auto print_stats = [&](const dichflow::RunResult& r, const std::string& heading) {
+    stats_to << "\n" << heading << "\n" << r.stats_table();
+    stats_to.flush();  // read while the robot runs (tail -f)
+  };
+  std::mutex stats_mu;
+  std::condition_variable stats_cv;
+  bool run_over = false;
+  std::thread stats_thread;
+  if (stats_every > 0) {
+    stats_thread = std::thread([&] {
+      const auto period = std::chrono::duration<double>(stats_every);
+      std::unique_lock lk(stats_mu);
+      while (!stats_cv.wait_for(lk, period, [&] { return run_over; })) {
+        dichflow::RunResult now = graph.live_stats();
+        if (now.stages.empty()) continue;  // still setting up
+        char heading[96];
+        std::snprintf(heading, sizeof heading, "--- statistics after %.1f s (--stats-every %g) ---", now.seconds, stats_every);
+        print_stats(now, heading);
+      }
+    });
+  }
+  auto finish_stats = [&] {
+    if (!stats_thread.joinable()) return;
+    {
+      std::lock_guard lk(stats_mu);
+      run_over = true;
+    }
+    stats_cv.notify_all();
+    stats_thread.join();
+  };
+
   dichflow::RunResult result;
   try {
     result = graph.run(options);
@@ -401,7 +469,8 @@ int main(int argc, char** argv) {
     std::_Exit(kExitRunFailed);
   }
 
-  if (stats) std::cerr << "\n" << result.stats_table();
+  finish_stats();
+  if (stats) print_stats(result, "--- statistics of the run ---");
   int rc = kExitOk;
   if (result.status == dichflow::RunResult::Status::Failed && signals_seen > 0 && result.drain_failure_only) {
     // Stopped by the user; only a stage that never returned kept the shutdown from being clean. The motors were

@@ -25,6 +25,7 @@
 #include <system_error>
 #include <thread>
 
+#include "dichflow/log.hpp"
 #include "graph_model.hpp"
 #include "registry.hpp"
 
@@ -245,6 +246,7 @@ struct Graph::Running {
   Clock::time_point t0;
   bool abandoned = false;  // a stage never returned: the TBB graph cannot be destroyed safely
   bool drain_failure_only = false;  // the run failed only because the drain timed out
+  std::atomic<bool> stats_ready{false};
 
   explicit Running(const ResolvedGraph& graph) : g(graph) {}
 
@@ -539,6 +541,8 @@ struct Graph::Running {
       try {
         auto res = rr.spec->create();
         ConfigImpl cfg(rr.decl->name, rr.decl->where.file, rr.params, {});
+        const LogContext log_context = make_log_context(rr.spec->plugin, rr.spec->type(), rr.decl->name);  // stages: registry.cpp
+        LogScope log_scope(&log_context);
         res->configure(cfg);
         resources[rr.decl->name] = std::move(res);
       } catch (const std::exception& e) {
@@ -592,6 +596,7 @@ struct Graph::Running {
       for (auto& s : stages)
         for (std::size_t p = 0; p < s->in_connected.size(); ++p)
           if (s->in_connected[p] && !s->in_sampled[p]) ++s->joined;
+      stats_ready = true;  // `stages` and `conns` are complete: Graph::live_stats() may read them from now on
       // Create and configure.
       for (auto& s : stages) {
         try {
@@ -850,6 +855,13 @@ void Graph::stop() {
     r->user_stop = true;
     r->request_stop();
   }
+}
+
+RunResult Graph::live_stats() const {
+  RunResult out;
+  auto r = std::atomic_load(&running_);
+  if (r && r->stats_ready) r->collect(out);
+  return out;
 }
 
 const Diagnostics& Graph::warnings() const { return graph_->warnings; }

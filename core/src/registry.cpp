@@ -12,6 +12,7 @@
 #include "dichflow/log.hpp"
 #include "dichflow/plugin.hpp"
 #include "dichflow/version.hpp"
+#include "graph_model.hpp"
 #include "plugin_scanner.hpp"
 
 namespace fs = std::filesystem;
@@ -54,9 +55,70 @@ bool looks_like_plugin(const fs::path& p) {
 PluginLoadError::PluginLoadError(std::string file, std::string message)
     : std::runtime_error(file + ": " + message), file_(std::move(file)) {}
 
+namespace {
+
+// Wraps every stage the registry hands out, so that what the stage logs inside the engine's calls into it carries
+// its plugin, type and name (per-stage log levels, the JSON log's fields) with no help from the executor or the
+// plugin. Every virtual of dichflow::Stage must be forwarded here.
+class LogScopedStage final : public Stage {
+ public:
+  LogScopedStage(std::unique_ptr<Stage> inner, LogContext context) : inner_(std::move(inner)), context_(std::move(context)) {}
+  void configure(const Config& config) override {
+    context_.name = config.name();  // known from here on
+    LogScope scope(&context_);
+    inner_->configure(config);
+  }
+  void attach(RunControl& run) override {
+    LogScope scope(&context_);
+    inner_->attach(run);
+  }
+  void start() override {
+    LogScope scope(&context_);
+    inner_->start();
+  }
+  bool produce(ProcessContext& ctx) override {
+    LogScope scope(&context_);
+    return inner_->produce(ctx);
+  }
+  void process(ProcessContext& ctx) override {
+    LogScope scope(&context_);
+    inner_->process(ctx);
+  }
+  void interrupt() override {
+    LogScope scope(&context_);
+    inner_->interrupt();
+  }
+  void halt() override {
+    LogScope scope(&context_);
+    inner_->halt();
+  }
+  void stop() override {
+    LogScope scope(&context_);
+    inner_->stop();
+  }
+  ~LogScopedStage() override {
+    LogScope scope(&context_);
+    inner_.reset();  // a destructor that logs (a thread joined late) is the stage's too
+  }
+
+ private:
+  std::unique_ptr<Stage> inner_;
+  LogContext context_;
+};
+
+}  // namespace
+
 void Registry::add_stage(StageSpec spec, const std::string& owner) {
   spec.plugin = owner;
   const std::string type = spec.type();
+  if (spec.has_factory()) {
+    auto original = std::make_shared<const StageSpec>(spec);
+    spec.factory([original, context = make_log_context(owner, type, "")]() -> std::unique_ptr<Stage> {
+      std::unique_ptr<Stage> stage = original->create();
+      if (!stage) return nullptr;
+      return std::make_unique<LogScopedStage>(std::move(stage), context);
+    });
+  }
   stages_.try_emplace(type, std::move(spec));
 }
 

@@ -432,6 +432,69 @@ TEST_F(Cli, LogHasTimestampsAFileAJsonFormatAndAnEnvironmentLevel) {
   EXPECT_EQ(run({"check", g, "--log-file", "/proc/self/no-log-here.log"}).rc, 2) << "a log file that cannot be written";
 }
 
+// Issue 14: one log level for everything; no way to see the stage statistics of a run that does not end.
+TEST_F(Cli, LogLevelsPerPluginStageTypeAndStageName) {
+  const fs::path golden = dir / "golden.txt";
+  auto g = write("golden.yaml", "stages:\n  c: {type: test.counter, params: {count: 2}}\n  g: {type: test.golden, params: {file: " + golden.string() +
+                                    "}}\nconnections: [c.value -> g.in]\n");
+  const std::string wrote = "[W] test.golden: wrote 2 lines";  // a warning the golden stage logs in stop()
+  EXPECT_NE(run({"run", g, "--update-goldens", "--log-level", "error,testing=warn"}).err.find(wrote), std::string::npos) << "by plugin";
+  EXPECT_EQ(run({"run", g, "--update-goldens", "--log-level", "error"}).err.find(wrote), std::string::npos);
+  EXPECT_EQ(run({"run", g, "--update-goldens", "--log-level", "warn,g=error"}).err.find(wrote), std::string::npos) << "by stage name";
+  auto env = run({"run", g, "--update-goldens"}, {{"DICHFLOW_LOG", "off,test.gold*=warn"}});
+  EXPECT_NE(env.err.find(wrote), std::string::npos) << "by type pattern, from the environment\n" << env.err;
+  auto engine_only = run({"check", g, "--log-level", "warn,engine=debug"});
+  EXPECT_NE(engine_only.err.find("[D] plugins: "), std::string::npos) << engine_only.err;
+  // The JSON log names the stage.
+  auto json = run({"run", g, "--update-goldens", "--log-format", "json"});
+  EXPECT_NE(json.err.find("\"level\": \"warning\", \"stage\": \"g\", \"type\": \"test.golden\", \"plugin\": \"testing\", \"message\": \"test.golden: wrote 2 lines"),
+            std::string::npos) << json.err;
+  auto bad = run({"check", g, "--log-level", "warn,dich:debug"});
+  EXPECT_EQ(bad.rc, 2);
+  EXPECT_NE(bad.err.find("error: --log-level warn,dich:debug: 'dich:debug': expected LEVEL or PATTERN=LEVEL"), std::string::npos) << bad.err;
+  EXPECT_EQ(run({"check", g}, {{"DICHFLOW_LOG", "dich=loud"}}).rc, 2);
+}
+
+TEST_F(Cli, StatsEveryPrintsTheTableWhileTheGraphRuns) {
+  // 12 frames 0.1 s apart: about 1.2 s, with a table every 0.3 s.
+  auto g = write("slow.yaml", "stages:\n  c: {type: test.counter, params: {count: 12, period: 0.1}}\n  p: {type: test.print}\nconnections: [c.value -> p.in]\n");
+  auto r = run({"run", g, "--stats-every", "0.3"});
+  EXPECT_EQ(r.rc, 0) << r.err;
+  const std::regex heading("--- statistics after ([0-9.]+) s \\(--stats-every 0.3\\) ---\n");
+  std::vector<double> at;
+  for (auto it = std::sregex_iterator(r.err.begin(), r.err.end(), heading); it != std::sregex_iterator(); ++it) at.push_back(std::stod((*it)[1]));
+  ASSERT_GE(at.size(), 2u) << r.err;
+  EXPECT_LT(at.front(), 1.0) << "printed during the run";
+  EXPECT_TRUE(std::is_sorted(at.begin(), at.end())) << r.err;
+  EXPECT_NE(r.err.find("calls    mean ms     p99 ms"), std::string::npos) << r.err;
+  EXPECT_EQ(r.err.find("--- statistics of the run ---"), std::string::npos) << "the final table only with --stats";
+
+  const fs::path file = dir / "stats.txt";
+  auto f = run({"run", g, "--stats-every", "0.3", "--stats", "--stats-file", file.string()});
+  EXPECT_EQ(f.rc, 0) << f.err;
+  EXPECT_EQ(f.err.find("statistics"), std::string::npos) << "all of it in the file\n" << f.err;
+  std::ifstream in(file);
+  const std::string text(std::istreambuf_iterator<char>(in), {});
+  EXPECT_NE(text.find("--- statistics after "), std::string::npos) << text;
+  EXPECT_NE(text.find("--- statistics of the run ---\nstage"), std::string::npos) << text;
+  EXPECT_NE(text.find("c.value -> p.in"), std::string::npos) << "connections, with their drops\n" << text;
+
+  EXPECT_EQ(run({"run", g, "--stats-every", "0"}).rc, 2);
+  EXPECT_EQ(run({"run", g, "--stats-every", "1", "--stats-file", "/proc/self/no/stats.txt"}).rc, 2);
+}
+
+// Issue 14: `inspect` of a type it does not find did not say where it looked.
+TEST_F(Cli, InspectOfAnUnknownTypeListsTheSearchedDirectories) {
+  const fs::path mine = dir / "my-plugins";
+  fs::create_directories(mine);
+  auto r = run({"inspect", "mine.blur", "--plugin-path", mine.string()}, {{"DICHFLOW_PLUGIN_PATH", (dir / "env-plugins").string()}});
+  EXPECT_EQ(r.rc, 3);
+  EXPECT_NE(r.err.find("error: no stage or resource type 'mine.blur'"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("searched:\n    " + mine.string() + "  (--plugin-path)"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find((dir / "env-plugins").string() + "  (DICHFLOW_PLUGIN_PATH)"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("  (install directory)"), std::string::npos) << r.err;
+}
+
 TEST_F(Cli, UsageErrorsExit2) {
   EXPECT_EQ(run({"run"}).rc, 2);
   EXPECT_EQ(run({"run", (dir / "missing.yaml").string()}).rc, 2);

@@ -168,6 +168,9 @@ class Graph {
   // Thread-safe request to stop: sources stop, in-flight frames drain. A stop before run() makes run() stop
   // at once (so a Ctrl-C during start-up is not lost).
   void stop();
+  // The statistics of the run in progress so far (thread-safe; `dichflow run --stats-every`): what run() returns
+  // at the end, without status. Empty before run() has set its stages up; the last run's once it has ended.
+  RunResult live_stats() const;
 
   const Diagnostics& warnings() const;  // found while loading: not errors (an input file that does not exist yet)
   std::string expanded_yaml() const;  // the resolved graph after includes, variables and overrides

@@ -1,6 +1,7 @@
 #include "connection.hpp"
 
 #include <cmath>
+#include <optional>
 #include <stdexcept>
 
 #include <dichflow/log.hpp>
@@ -105,7 +106,13 @@ std::shared_ptr<Client> Connection::acquire(const std::string& who) {
                        "stage); the shipped graphs take it as a variable: `--set ypspur_library=PATH` "
                        "(graphs/teach.yaml, graphs/repeat_online.yaml), `--set library=PATH` (teleop_drive.yaml)");
   }
-  client->set_event_callback([this](const Event& e) { on_event(e); });
+  // The events come from the client's own threads: log them as the stage (or resource) that opened the connection,
+  // so that --log-level tfrog=debug (or the stage's name) covers them.
+  const LogContext* opener = current_log_context();
+  client->set_event_callback([this, context = opener ? std::optional<LogContext>(*opener) : std::nullopt](const Event& e) {
+    LogScope scope(context ? &*context : nullptr);
+    on_event(e);
+  });
   try {
     client->connect(params_.msq_key);
   } catch (const ConnectError& e) {
