@@ -57,6 +57,11 @@ endif()
 include(DichflowPlugin)   # dichflow_add_plugin(), shared with out-of-tree plugin authors
 
 add_subdirectory(core)
+# The shipped graphs: installed to <datadir>/dichflow/graphs, where `include:` finds them from any graph (an
+# out-of-tree plugin's test including dich/perception.yaml); the build tree mirrors it with a link.
+file(MAKE_DIRECTORY "${CMAKE_BINARY_DIR}/share/dichflow")
+file(CREATE_LINK "${CMAKE_CURRENT_SOURCE_DIR}/graphs" "${CMAKE_BINARY_DIR}/share/dichflow/graphs" SYMBOLIC)
+install(DIRECTORY graphs/ DESTINATION "${CMAKE_INSTALL_DATADIR}/dichflow/graphs" FILES_MATCHING PATTERN "*.yaml")
 # Before apps/: the sweep tool is built only with the plot plugin it draws with.
 set(DICHFLOW_PLUGIN_FILTER ".*" CACHE STRING "Regular expression: build only the plugin folders whose name matches")
 add_subdirectory(apps)

@@ -25,6 +25,9 @@ target_include_directories(dichflow_core PUBLIC
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_compile_features(dichflow_core PUBLIC cxx_std_20)
 target_compile_options(dichflow_core PRIVATE ${DICHFLOW_WARNINGS})
+# The shipped graphs (share/dichflow/graphs, found by include:) relative to the library, in the install tree.
+file(RELATIVE_PATH libdir_to_datadir "/${CMAKE_INSTALL_LIBDIR}" "/${CMAKE_INSTALL_DATADIR}")
+target_compile_definitions(dichflow_core PRIVATE DICHFLOW_LIBDIR_TO_DATADIR="${libdir_to_datadir}")
 # yaml-cpp and TBB stay private: plugins see only the SDK headers.
 target_link_libraries(dichflow_core PRIVATE yaml-cpp TBB::tbb spdlog::spdlog Threads::Threads ${CMAKE_DL_LIBS})
 

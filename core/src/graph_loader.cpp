@@ -630,8 +630,14 @@ class Parser {
     if (alias.empty()) alias = p.stem().string();
     check_name(alias, "include alias", alias_where, diags_);
     std::error_code ec;
+    // Not beside the including file: one of the graphs shipped with dichflow (an out-of-tree graph including
+    // dich/perception.yaml from an installed dichflow).
+    const fs::path shipped = fs::path(inc_file).is_relative() ? shipped_graph_dir() : fs::path();
+    if (!fs::exists(p, ec) && !shipped.empty() && fs::exists(shipped / inc_file, ec)) p = (shipped / inc_file).lexically_normal();
     if (!fs::exists(p, ec)) {
-      diags_.error(file_where, "included file " + p.string() + " does not exist", "paths in include: are relative to the including file (" + base.string() + ")");
+      diags_.error(file_where, "included file " + p.string() + " does not exist",
+                   "paths in include: are relative to the including file (" + base.string() + ")" +
+                       (shipped.empty() ? std::string() : ", or to the shipped graphs (" + shipped.string() + ")"));
       return;
     }
     const std::string canon = fs::weakly_canonical(p, ec).string();

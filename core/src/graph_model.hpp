@@ -125,4 +125,9 @@ std::shared_ptr<ResolvedGraph> resolve_graph(GraphDecl decl, const Registry& reg
 std::string expand_yaml(const ResolvedGraph& g);
 std::string to_dot(const ResolvedGraph& g);
 
+// The graphs shipped with dichflow, where `include:` looks for a relative file that is not beside the including
+// one: <datadir>/dichflow/graphs of the installed tree, or <build>/share/dichflow/graphs (the source tree's
+// graphs/) when run from a build tree. Empty when neither exists.
+std::filesystem::path shipped_graph_dir();
+
 }  // namespace dichflow

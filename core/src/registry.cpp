@@ -434,4 +434,16 @@ fs::path install_plugin_dir() {
   return "/usr/local/lib/dichflow/plugins";
 }
 
+fs::path shipped_graph_dir() {
+  Dl_info info{};
+  if (!dladdr(reinterpret_cast<void*>(&shipped_graph_dir), &info) || !info.dli_fname) return {};
+  const fs::path lib_dir = fs::path(info.dli_fname).parent_path();
+  std::error_code ec;
+  // DICHFLOW_LIBDIR_TO_DATADIR: the install tree's libdir -> datadir ("../share", or "../../share" for a
+  // multiarch libdir); the build tree mirrors <build>/lib -> <build>/share (a link to the sources' graphs/).
+  for (const fs::path& dir : {lib_dir / DICHFLOW_LIBDIR_TO_DATADIR / "dichflow" / "graphs", lib_dir / ".." / "share" / "dichflow" / "graphs"})
+    if (fs::is_directory(dir, ec)) return fs::weakly_canonical(dir, ec);
+  return {};
+}
+
 }  // namespace dichflow

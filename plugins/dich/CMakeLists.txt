@@ -2,7 +2,8 @@
 # dichflow engine. Engine stage adapters live in stages/ and link dich_algo.
 include(algo/sources.cmake)  # dich_algo_sources, dich_algo_test_sources (shared with the arm64 cross build, cross/)
 add_library(dich_algo STATIC ${dich_algo_sources})
-target_include_directories(dich_algo PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/algo/include)
+target_include_directories(dich_algo PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/algo/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 # Image-folder teaches are read with libjpeg/libpng (algo/src/image_file.cpp), not OpenCV's imgcodecs, whose
 # dependencies cost ~35 MB of RSS in every process that loads the dich plugin.
 find_package(JPEG REQUIRED)
@@ -51,8 +52,17 @@ if("record" MATCHES "^(${DICHFLOW_PLUGIN_FILTER})$" AND "plot" MATCHES "^(${DICH
     PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/stages/include)
   # Other plugins (steering, reports) include dich/messages.hpp through this interface target.
   add_library(dich_messages INTERFACE)
-  target_include_directories(dich_messages INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/stages/include)
+  target_include_directories(dich_messages INTERFACE $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/stages/include>
+    $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
   target_link_libraries(dich_messages INTERFACE dich_algo dichflow_core)
+  # In the SDK as dichflow::dich (the messages and the algorithms they carry), so that a new localizer or steering
+  # stage can be written out of tree against the DICH plugin's messages. find_package(dichflow) defines it when
+  # the libraries dich_algo links (OpenCV imgproc, TBB, libjpeg, libpng) are found (cmake/dichflowConfig.cmake.in).
+  set_target_properties(dich_messages PROPERTIES EXPORT_NAME dich)
+  set_target_properties(dich_algo PROPERTIES EXPORT_NAME dich_algo)
+  install(TARGETS dich_algo dich_messages EXPORT dichflowDichTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+  install(DIRECTORY algo/include/dich stages/include/dich DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} FILES_MATCHING PATTERN "*.hpp")
+  install(EXPORT dichflowDichTargets NAMESPACE dichflow:: DESTINATION "${CMAKE_INSTALL_LIBDIR}/cmake/dichflow")
   if(DICHFLOW_BUILD_TESTS)
     dichflow_add_gtest(dich_stage_tests SOURCES stages/tests/dich_stage_tests.cpp
       LIBS dich_messages dichflow_testing dichflow::msgs record_core opencv_imgcodecs opencv_videoio LABELS dich TIMEOUT 300)

@@ -495,6 +495,18 @@ TEST_F(Cli, InspectOfAnUnknownTypeListsTheSearchedDirectories) {
   EXPECT_NE(r.err.find("  (install directory)"), std::string::npos) << r.err;
 }
 
+// Issue 14: the shipped graphs could not be included from a graph elsewhere.
+TEST_F(Cli, IncludeFindsTheShippedGraphs) {
+  auto g = write("mine.yaml", "include:\n  - {file: examples/hello.yaml, as: hello, with: {n: 2}}\n");
+  auto r = run({"run", g});
+  EXPECT_EQ(r.rc, 0) << r.err;
+  EXPECT_EQ(r.out, "frame=0 value=0\nframe=1 value=3\n");
+  auto missing = run({"check", write("missing.yaml", "include:\n  - {file: examples/nope.yaml, as: n}\n")});
+  EXPECT_EQ(missing.rc, 2);
+  EXPECT_NE(missing.err.find("or to the shipped graphs (" + fs::canonical(fs::path(DICHFLOW_SOURCE_DIR) / "graphs").string() + ")"), std::string::npos)
+      << missing.err;
+}
+
 TEST_F(Cli, UsageErrorsExit2) {
   EXPECT_EQ(run({"run"}).rc, 2);
   EXPECT_EQ(run({"run", (dir / "missing.yaml").string()}).rc, 2);
