@@ -21,6 +21,7 @@ variables:
   # Any other stage parameter: --set dich/pairing.NAME=VALUE (dichflow inspect dich.pairing lists them).
   delta: 0.1                     # Eq. 3.2 change threshold on the log luminance ratio (teach memory and repeat alike)
   tau: 5                         # Eq. 3.3 camera frames per difference image (teach memory and repeat alike)
+  contrast_sd: 0                 # stretch frames of lower luminance sd to this before differencing (a dim or hazy repeat; 0 = off; docs/accuracy.md)
   alpha: 12                      # Eq. 3.4 aROI padding (px)
   beta: 12                       # Eq. 3.6 neighbourhood search padding (px)
   w_r: 20                        # Eq. 3.9 repeat images in the similarity map
@@ -33,11 +34,11 @@ settings:
 resources:
   teach_memory:
     type: dich.teach_memory
-    params: {record: "${teach}", cache_dir: "${teach_cache_dir}", delta: "${delta}", tau: "${tau}"}
+    params: {record: "${teach}", cache_dir: "${teach_cache_dir}", delta: "${delta}", tau: "${tau}", contrast_sd: "${contrast_sd}"}
 include:
   - file: dich/perception.yaml
     as: dich
-    with: {initial: "${initial}", preset: "${preset}", delta: "${delta}", tau: "${tau}", alpha: "${alpha}", beta: "${beta}",
+    with: {initial: "${initial}", preset: "${preset}", delta: "${delta}", tau: "${tau}", contrast_sd: "${contrast_sd}", alpha: "${alpha}", beta: "${beta}",
            w_r: "${w_r}", w_t: "${w_t}", lambda: "${lambda}", w_c: "${w_c}", teach_cache: "${teach_cache}"}
 stages:
   repeat:

@@ -8,6 +8,7 @@ variables:
   memory: teach_memory      # name of the dich.teach_memory resource declared by the including graph
   delta: 0.1                # Table 5.1
   tau: 5
+  contrast_sd: 0            # stretch low-contrast frames to this luminance sd before differencing (0 = off, thesis)
   width: 256
   height: 192
   alpha: 12
@@ -33,7 +34,7 @@ variables:
 stages:
   difference:
     type: dich.difference_image
-    params: {delta: "${delta}", tau: "${tau}", width: "${width}", height: "${height}", memory: "${memory}"}  # memory: checked to agree
+    params: {delta: "${delta}", tau: "${tau}", contrast_sd: "${contrast_sd}", width: "${width}", height: "${height}", memory: "${memory}"}  # memory: checked to agree
   arois:
     type: dich.arois
     params: {alpha: "${alpha}", max_count: "${max_arois}", cutoff: "${aroi_cutoff}"}

@@ -19,6 +19,8 @@ void declare_difference(dichflow::ParamDeclarations& d) {
       .choices({"camera", "j"});
   d.param<std::int64_t>("area_levels", def.area_levels, "camera threshold only: J gain per fully changed cell and map; 0 = automatic").range(0, 255);
   d.param<double>("blur_sigma", def.blur_sigma, "Gaussian pre-blur of the luminance before differencing (0 = none, thesis)").range(0, 20).unit("camera px");
+  d.param<double>("contrast_sd", def.contrast_sd, "map each frame's luminance to this standard deviation about its mean before differencing, "
+                  "so J does not depend on the scene's contrast (0 = off, thesis)").range(0, 128).unit("grey levels");
 }
 
 std::vector<std::string> difference_param_names() {
@@ -40,6 +42,7 @@ dich::DifferenceParams read_difference(const dichflow::Config& c) {
   p.threshold_at = c.get<std::string>("threshold_at") == "j" ? dich::ThresholdAt::j_resolution : dich::ThresholdAt::camera_area_sum;
   p.area_levels = c.get<int>("area_levels");
   p.blur_sigma = c.get<double>("blur_sigma");
+  p.contrast_sd = c.get<double>("contrast_sd");
   p.validate();
   return p;
 }

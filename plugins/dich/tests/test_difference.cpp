@@ -170,6 +170,53 @@ TEST(DifferenceImage, AppearanceDescriptorIsStandardisedAndZeroWithoutEvidence) 
   EXPECT_THROW(appearance_descriptor(cv::Mat(5, 5, CV_8UC1), d.data()), InputError);
 }
 
+TEST(DifferenceImage, ContrastNormalisationUndoesEq51) {
+  // A repeat at a fifth of the teach's contrast (Eq. 5.1, c = 0.8): without normalisation its J's lose most
+  // changes; stretched back to the teach's contrast they nearly equal the teach's.
+  std::mt19937 rng(11);
+  std::vector<cv::Mat> frames{random_frame(rng, 160, 120)};
+  for (int i = 0; i < 6; ++i) frames.push_back(perturb(rng, frames.back()));
+  auto compress = [](const cv::Mat& f) {
+    const double mean = cv::mean(f)[0];
+    cv::Mat out;
+    f.convertTo(out, CV_8U, 0.2, 0.8 * mean);
+    return out;
+  };
+  auto js = [&](const DifferenceParams& p, bool compressed) {
+    DifferenceImageBuilder b(p);
+    std::vector<cv::Mat> out;
+    for (size_t i = 0; i < frames.size(); ++i) {
+      cv::Mat g = luminance(frames[i]);
+      if (auto J = b.push(compressed ? compress(g) : g, i, 0.0)) out.push_back(J->image);
+    }
+    return out;
+  };
+  auto differing = [](const std::vector<cv::Mat>& a, const std::vector<cv::Mat>& b) {
+    double d = 0, total = 0;
+    for (size_t k = 0; k < a.size(); ++k) {
+      d += cv::norm(a[k], b[k], cv::NORM_L1);
+      total += cv::norm(a[k], cv::NORM_L1);
+    }
+    return d / std::max(total, 1.0);
+  };
+  DifferenceParams off;
+  off.tau = 2;
+  DifferenceParams on = off;
+  on.contrast_sd = 48;
+  const cv::Mat sample = luminance(frames[0]);
+  cv::Scalar m, sd;
+  cv::meanStdDev(sample, m, sd);
+  ASSERT_GT(sd[0], 48.0);  // the teach frames themselves are left as they are (stretch only)
+  EXPECT_EQ(differing(js(on, false), js(off, false)), 0.0);
+  const double without = differing(js(off, true), js(off, false)), with = differing(js(on, true), js(on, false));
+  EXPECT_GT(without, 0.5) << "the compressed repeat's J's differ by " << without;
+  EXPECT_LT(with, 0.25) << "normalised, they differ by " << with;
+  DifferenceParams bad = off;
+  bad.contrast_sd = -1;
+  EXPECT_THROW(bad.validate(), ParameterError);
+  EXPECT_NE(on.describe(), off.describe());  // another teach cache
+}
+
 TEST(DifferenceImage, RejectsBadInputAndParameters) {
   DifferenceParams p;
   DifferenceImageBuilder b(p);

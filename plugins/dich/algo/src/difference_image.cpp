@@ -137,6 +137,19 @@ DifferenceImageBuilder::DifferenceImageBuilder(const DifferenceParams& params) :
   table_ = threshold_table(params_);
 }
 
+// In place: v' = mean + (v - mean) * gain, rounded and clamped, through a 256-entry table (the mean is kept: the
+// log ratio of Eq. 3.1 depends on the level).
+static void normalise_contrast(cv::Mat& lum, double sd_target) {
+  cv::Scalar mean, sd;
+  cv::meanStdDev(lum, mean, sd);
+  // Stretch only: a frame of at least this contrast is left as it is (a flat frame: nothing to stretch).
+  const double gain = sd[0] > 0.5 ? std::max(1.0, sd_target / sd[0]) : 1.0;
+  cv::Mat table(1, 256, CV_8UC1);
+  for (int v = 0; v < 256; ++v)
+    table.at<std::uint8_t>(v) = cv::saturate_cast<std::uint8_t>(std::lround(mean[0] + (v - mean[0]) * gain));
+  cv::LUT(lum, table, lum);
+}
+
 cv::Mat appearance_thumbnail(const cv::Mat& frame) {
   cv::Mat lum = frame.channels() == 1 ? frame : luminance(frame);
   cv::Mat out;
@@ -183,6 +196,7 @@ std::optional<DifferenceImage> DifferenceImageBuilder::push(const cv::Mat& frame
   // The appearance of the frame that completes a J, from its camera-resolution luminance (before blur/downscale).
   cv::Mat appearance;
   if (!previous_.empty() && diffs_ + 1 >= params_.tau) appearance = appearance_thumbnail(lum);
+  if (params_.contrast_sd > 0.0) normalise_contrast(lum, params_.contrast_sd);
   if (camera_size_.area() == 0) {
     camera_size_ = lum.size();
     levels_ = area_levels_for(params_, lum.cols, lum.rows);

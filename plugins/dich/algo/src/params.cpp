@@ -30,6 +30,7 @@ void DifferenceParams::validate() const {
     fail("DifferenceParams.area_levels", "0 (auto) or in 1..255/tau so that tau*area_levels fits 8 bits",
          area_levels);
   if (!(blur_sigma >= 0.0 && blur_sigma <= 20.0)) fail("DifferenceParams.blur_sigma", "in [0, 20]", blur_sigma);
+  if (!(contrast_sd >= 0.0 && contrast_sd <= 128.0)) fail("DifferenceParams.contrast_sd", "in [0, 128] (0 = off)", contrast_sd);
 }
 
 std::string DifferenceParams::describe() const {
@@ -40,6 +41,7 @@ std::string DifferenceParams::describe() const {
      << ";threshold_at=" << (threshold_at == ThresholdAt::camera_area_sum ? "camera_area_sum" : "j_resolution")
      << ";area_levels=" << area_levels;
   if (blur_sigma > 0.0) os << ";blur_sigma=" << blur_sigma;  // absent when off: older cache keys stay valid
+  if (contrast_sd > 0.0) os << ";contrast_sd=" << contrast_sd;
   return os.str();
 }
 

@@ -76,6 +76,10 @@ struct DifferenceParams {
   /// [default]. Against JPEG block artefacts and pixel noise of small compressed frames (corridor preset: 1.0),
   /// which otherwise mark most textured pixels as changed.
   double blur_sigma = 0.0;
+  /// Contrast normalisation: each camera frame's luminance is mapped affinely to this standard deviation about
+  /// its own mean (clamped to 0..255) before differencing, so that J does not depend on the scene's contrast (a
+  /// dim, hazy or overexposed repeat against a well-lit teach: Eq. 5.1 is undone exactly); 0 = off (thesis).
+  double contrast_sd = 0.0;
 
   /// Throws ParameterError naming the first invalid field.
   void validate() const;
