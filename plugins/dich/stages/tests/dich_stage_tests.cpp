@@ -310,7 +310,7 @@ TEST(CorridorGraph, BeatsTheBestSingleImageMethod) {
   const fs::path data = fs::path(DICHFLOW_SHARED_DATA_DIR) / "corridor";
   if (!fs::exists(data / "ground_truth.csv")) GTEST_SKIP() << "corridor data not found at " << data << " (../shared/data is absent)";
   const fs::path out = fs::temp_directory_path() / ("dich_corridor_" + std::to_string(::getpid()));
-  auto fraction = [&](const std::string& initial) {
+  auto fraction = [&](const std::string& initial, const std::string& key = "pairing_fraction") {
     dichflow::Engine e;
     auto r = e.load_file(std::string(DICHFLOW_SOURCE_DIR) + "/graphs/corridor/localize.yaml",
                          {{"data", data.string()}, {"output", (out / initial).string()}, {"initial", initial}})
@@ -319,15 +319,18 @@ TEST(CorridorGraph, BeatsTheBestSingleImageMethod) {
     std::ifstream in(out / initial / "summary.yaml");
     std::string line;
     while (std::getline(in, line))
-      if (line.rfind("pairing_fraction: ", 0) == 0) return std::stod(line.substr(18));
-    ADD_FAILURE() << "no pairing_fraction in " << (out / initial / "summary.yaml");
+      if (line.rfind(key + ": ", 0) == 0) return std::stod(line.substr(key.size() + 2));
+    ADD_FAILURE() << "no " << key << " in " << (out / initial / "summary.yaml");
     return 0.0;
   };
   const double start = fraction("start_of_route");
   const double global = fraction("global_search");
   std::cout << "corridor through the engine: start of route " << start << ", global search " << global << "\n";
   EXPECT_GT(start, 0.901);   // measured 1.0 (110 of 110 difference images)
-  EXPECT_GE(global, 0.85);   // measured 0.882: the search needs about 14 images before it is confident
+  EXPECT_GE(global, 0.95);   // measured 1.0 since the appearance joined the search (0.882 before)
+  // Issue 11's count: all 111 query frames, query 0 (no difference image yet) wrong; measured 108/111 = 0.973.
+  const double global_queries = fraction("global_search", "query_fraction");
+  EXPECT_GE(global_queries, 0.95);
   fs::remove_all(out);
 }
 
