@@ -62,6 +62,7 @@ add_subdirectory(core)
 file(MAKE_DIRECTORY "${CMAKE_BINARY_DIR}/share/dichflow")
 file(CREATE_LINK "${CMAKE_CURRENT_SOURCE_DIR}/graphs" "${CMAKE_BINARY_DIR}/share/dichflow/graphs" SYMBOLIC)
 install(DIRECTORY graphs/ DESTINATION "${CMAKE_INSTALL_DATADIR}/dichflow/graphs" FILES_MATCHING PATTERN "*.yaml")
+add_subdirectory(libs)   # shared libraries that are no plugin (csv, plot): before apps/ and plugins/
 # Before apps/: the sweep tool is built only with the plot plugin it draws with.
 set(DICHFLOW_PLUGIN_FILTER ".*" CACHE STRING "Regular expression: build only the plugin folders whose name matches")
 add_subdirectory(apps)

@@ -47,7 +47,7 @@ if("record" MATCHES "^(${DICHFLOW_PLUGIN_FILTER})$" AND "plot" MATCHES "^(${DICH
   dichflow_add_plugin(dich
     SOURCES stages/plugin.cpp stages/dich_params.cpp stages/teach_memory_resource.cpp
             stages/localization_stages.cpp stages/report_sink.cpp stages/teach_cache_sink.cpp
-    LIBS dich_algo record_core plot_core dichflow::msgs)
+    LIBS dich_algo record_core plot_core dichflow_csv yaml-cpp dichflow::msgs)
   target_include_directories(dichflow_plugin_dich PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/stages
     PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/stages/include)
   # Other plugins (steering, reports) include dich/messages.hpp through this interface target.
@@ -65,7 +65,7 @@ if("record" MATCHES "^(${DICHFLOW_PLUGIN_FILTER})$" AND "plot" MATCHES "^(${DICH
   install(EXPORT dichflowDichTargets NAMESPACE dichflow:: DESTINATION "${CMAKE_INSTALL_LIBDIR}/cmake/dichflow")
   if(DICHFLOW_BUILD_TESTS)
     dichflow_add_gtest(dich_stage_tests SOURCES stages/tests/dich_stage_tests.cpp
-      LIBS dich_messages dichflow_testing dichflow::msgs record_core opencv_imgcodecs opencv_videoio LABELS dich TIMEOUT 300)
+      LIBS dich_messages dichflow_testing dichflow::msgs record_core yaml-cpp opencv_imgcodecs opencv_videoio LABELS dich TIMEOUT 300)
     add_dependencies(dich_stage_tests dichflow_plugin_dich dichflow_plugin_testing dichflow_plugin_record)
     target_include_directories(dich_stage_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/stages)  # map_columns.hpp
     # The offline repeat from videos renders its footage with the simulator (plugins/sim, added after this folder:

@@ -28,7 +28,7 @@ endif()
 # ---- scripts/accuracy.sh's table and plot writer (docs/accuracy.md) ------------------------------------------
 if("plot" MATCHES "^(${DICHFLOW_PLUGIN_FILTER})$")
   add_executable(dichflow-accuracy-report tools/accuracy_report.cpp)
-  target_link_libraries(dichflow-accuracy-report PRIVATE plot_core CLI11::CLI11)
+  target_link_libraries(dichflow-accuracy-report PRIVATE plot_core dichflow_csv CLI11::CLI11)
   target_compile_options(dichflow-accuracy-report PRIVATE ${DICHFLOW_WARNINGS})
 endif()
 

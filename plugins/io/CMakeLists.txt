@@ -12,12 +12,12 @@ target_link_libraries(io_headers INTERFACE opencv_core)
 
 dichflow_add_plugin(io
   SOURCES src/plugin.cpp src/video.cpp src/images.cpp src/camera.cpp src/csv.cpp src/display.cpp src/test_pattern.cpp
-  LIBS io_util io_headers opencv_imgproc opencv_imgcodecs opencv_videoio opencv_highgui Threads::Threads dichflow::msgs)
+  LIBS io_util io_headers dichflow_csv opencv_imgproc opencv_imgcodecs opencv_videoio opencv_highgui Threads::Threads dichflow::msgs)
 
 if(DICHFLOW_BUILD_TESTS)
   dichflow_add_gtest(io_stage_tests
     SOURCES tests/io_stage_tests.cpp
-    LIBS io_util io_headers dichflow_testing dichflow::msgs opencv_imgcodecs opencv_videoio opencv_imgproc
+    LIBS io_util io_headers dichflow_csv dichflow_testing dichflow::msgs opencv_imgcodecs opencv_videoio opencv_imgproc
     LABELS io engine
     TIMEOUT 180)
   add_dependencies(io_stage_tests dichflow_plugin_io)

@@ -9,7 +9,7 @@ add_library(sim_core STATIC
 target_include_directories(sim_core
   PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/core/include
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/core/src)
-target_link_libraries(sim_core PUBLIC opencv_core PRIVATE opencv_imgproc yaml-cpp)
+target_link_libraries(sim_core PUBLIC opencv_core PRIVATE opencv_imgproc yaml-cpp dichflow_csv)
 target_compile_options(sim_core PRIVATE ${DICHFLOW_WARNINGS})
 set_target_properties(sim_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
 target_compile_definitions(sim_core INTERFACE DICHFLOW_SIM_WORLDS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/worlds")
@@ -40,7 +40,7 @@ dichflow_add_plugin(sim
 # The route report draws with plot_core (plugins/plot) when that folder is part of the build.
 if("plot" MATCHES "^(${DICHFLOW_PLUGIN_FILTER})$")
   target_sources(dichflow_plugin_sim PRIVATE stages/route_report.cpp)
-  target_link_libraries(dichflow_plugin_sim PRIVATE plot_core)
+  target_link_libraries(dichflow_plugin_sim PRIVATE plot_core yaml-cpp)
   target_compile_definitions(dichflow_plugin_sim PRIVATE DICHFLOW_SIM_HAVE_PLOT)
 endif()
 

@@ -13,7 +13,7 @@ target_include_directories(steering_msgs INTERFACE $<BUILD_INTERFACE:${CMAKE_CUR
 target_link_libraries(steering_msgs INTERFACE dichflow_core)
 
 # The engine adapter: transform steering.dich (see README.md).
-dichflow_add_plugin(steering SOURCES stages/steering_stage.cpp LIBS steering_core steering_msgs)
+dichflow_add_plugin(steering SOURCES stages/steering_stage.cpp LIBS steering_core steering_msgs dichflow_csv)
 # steering.shift_peak reads dich.shift's likelihood vector (dich.Shift): only with the dich plugin's messages.
 if(TARGET dich_messages)
   target_sources(dichflow_plugin_steering PRIVATE stages/shift_peak_stage.cpp)

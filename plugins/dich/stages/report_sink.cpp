@@ -9,6 +9,9 @@
 #include <iomanip>
 #include <sstream>
 
+#include <yaml-cpp/yaml.h>
+
+#include <dichflow/csv.hpp>
 #include <dichflow/log.hpp>
 #include <dichflow/plot/plot.hpp>
 
@@ -20,17 +23,6 @@ namespace fs = std::filesystem;
 namespace dich::stages {
 
 namespace {
-
-std::vector<std::string> split_csv(const std::string& line) {
-  std::vector<std::string> out;
-  std::stringstream ss(line);
-  std::string item;
-  while (std::getline(ss, item, ',')) {
-    item.erase(std::remove_if(item.begin(), item.end(), [](char c) { return c == '\r' || c == ' ' || c == '"'; }), item.end());
-    out.push_back(item);
-  }
-  return out;
-}
 
 // A finite number (NaN and inf are refused: a NaN frame or shift would silently drop out of every comparison).
 double to_number(const std::string& s, const std::string& file, int line, const std::string& column) {
@@ -62,9 +54,10 @@ std::vector<GroundTruthRow> load_route_ground_truth(const std::string& file, int
                              " bytes, more than any ground-truth CSV (256 MB): is it the right file?");
   std::ifstream in(file);
   if (!in) throw std::runtime_error("cannot open ground truth " + file + (fs::exists(file) ? " (permissions?)" : ": no such file"));
-  std::string header;
-  std::getline(in, header);
-  const auto cols = split_csv(header);
+  dichflow::csv::Reader csv(in, file, {.comments = true, .trim = true});
+  std::vector<std::string> cols, f;
+  csv.next(cols);
+  const std::string header = dichflow::csv::join(cols);
   auto col = [&](const std::string& name) -> int {
     auto it = std::find(cols.begin(), cols.end(), name);
     return it == cols.end() ? -1 : static_cast<int>(it - cols.begin());
@@ -100,12 +93,8 @@ std::vector<GroundTruthRow> load_route_ground_truth(const std::string& file, int
   }
   if (shift_truth) *shift_truth = c_shift < 0 ? "" : kind == Tool ? "given" : "heading only";
   std::vector<GroundTruthRow> rows;
-  std::string line;
-  int n = 1;
-  while (std::getline(in, line)) {
-    ++n;
-    if (line.empty() || line[0] == '#') continue;
-    auto f = split_csv(line);
+  while (csv.next(f)) {
+    const int n = static_cast<int>(csv.line());
     const int need = std::max({c_repeat, c_teach_lo, c_teach_hi, c_shift, c_width});
     if (static_cast<int>(f.size()) <= need) throw std::runtime_error(file + ":" + std::to_string(n) + ": expected " + std::to_string(need + 1) + " columns");
     GroundTruthRow r;
@@ -361,38 +350,70 @@ void ReportSink::stop() {
   csv_.close();
   if (!gt_file_.empty()) attach_truth();
   const ReportSummary m = summarize();
-  std::ostringstream y;
-  y << std::setprecision(6);
-  y << "# dich.report summary: indices count difference images (J); shift in J pixels (+ = repeat content to the right)\n";
-  y << "repeat_images: " << m.repeat_images << "\nlocalized: " << m.localized << "\nlost: " << m.lost << "\n";
-  y << "teach_images: " << memory_->memory()->size() << "\n";
+  // Keys and values as scripts/accuracy.sh and the tests read them ("key: value" lines; flags as 0/1).
+  YAML::Emitter y;
+  y.SetDoublePrecision(6);
+  auto put = [&y](const char* key, const auto& value) { y << YAML::Key << key << YAML::Value << value; };
+  y << YAML::Comment("dich.report summary: indices count difference images (J); shift in J pixels (+ = repeat content to the right)")
+    << YAML::BeginMap;
+  put("repeat_images", m.repeat_images);
+  put("localized", m.localized);
+  put("lost", m.lost);
+  put("teach_images", memory_->memory()->size());
   if (!gt_file_.empty()) {
-    y << "ground_truth: \"" << gt_file_ << "\"\nwith_truth: " << m.with_truth << "\n";
+    y << YAML::Key << "ground_truth" << YAML::Value << YAML::DoubleQuoted << gt_file_;
+    put("with_truth", m.with_truth);
     // Ranges are sets of right answers (no tolerance); single frames count within pairing_tolerance.
-    if (truth_is_ranges())
-      y << "pairing_truth: ranges\n";
-    else
-      y << "pairing_truth: frames\npairing_tolerance: " << pair_tol_ << "\n";
-    y << "pairing_correct: " << m.pairing_correct << "\npairing_fraction: " << m.pairing_fraction << "\n";
-    if (m.pairing_evaluated) y << "pairing_mae: " << m.pairing_mae << "\n";
-    if (m.shift_evaluated)
-      y << "shift_truth: " << shift_truth_ << (shift_truth_ == "heading only" ? "   # leaves out the parallax of a lateral offset" : "")
-        << "\nshift_tolerance: " << shift_tol_ << "\nshift_mae: " << m.shift_mae << "\nshift_fraction: " << m.shift_fraction << "\n";
+    if (truth_is_ranges()) {
+      put("pairing_truth", "ranges");
+    } else {
+      put("pairing_truth", "frames");
+      put("pairing_tolerance", pair_tol_);
+    }
+    put("pairing_correct", m.pairing_correct);
+    put("pairing_fraction", m.pairing_fraction);
+    if (m.pairing_evaluated) put("pairing_mae", m.pairing_mae);
+    if (m.shift_evaluated) {
+      put("shift_truth", shift_truth_);
+      if (shift_truth_ == "heading only") y << YAML::Comment("leaves out the parallax of a lateral offset");
+      put("shift_tolerance", shift_tol_);
+      put("shift_mae", m.shift_mae);
+      put("shift_fraction", m.shift_fraction);
+    }
     // Camera units (docs/accuracy.md "Metrics"): teach camera frames and camera pixels; positions count
     // difference images from 1; a key is left out when there is nothing to measure (e.g. never localized).
     const auto& t = m.tracking;
-    y << "# camera units: pairing error in teach camera frames, shift error in camera px; positions count difference images from 1\n";
-    y << "frame_tolerance: " << m.frame_tolerance << "\nwithin_frames: " << t.right << "\nwithin_frames_fraction: " << t.fraction << "\n";
-    if (!std::isnan(t.error_mae)) y << "pairing_error_frames_mae: " << t.error_mae << "\npairing_error_frames_max: " << t.error_max << "\n";
-    if (t.first_localized) y << "first_localized: " << t.first_localized << "\n";
-    if (t.guesses) y << "guesses: " << t.guesses << "   # localized images that were the global search's unconfirmed best candidate\n";
-    if (t.first_right) y << "first_within: " << t.first_right << "\n";
-    y << "recover_episodes: " << t.episodes << "\n";
-    if (t.episodes) y << "recover_max: " << t.recover_max << "\nrecover_mean: " << t.recover_mean << "\nunrecovered: " << t.unrecovered << "\n";
-    if (m.shift_px_evaluated) y << "shift_error_px_mae: " << m.shift_px_mae << "\nshift_error_px_max: " << m.shift_px_max << "\n";
-    y << "query_rows: " << m.query_rows << "\nquery_right: " << m.query_right << "\nquery_fraction: " << m.query_fraction << "\n";
+    y << YAML::Newline
+      << YAML::Comment("camera units: pairing error in teach camera frames, shift error in camera px; positions count difference images from 1");
+    put("frame_tolerance", m.frame_tolerance);
+    put("within_frames", t.right);
+    put("within_frames_fraction", t.fraction);
+    if (!std::isnan(t.error_mae)) {
+      put("pairing_error_frames_mae", t.error_mae);
+      put("pairing_error_frames_max", t.error_max);
+    }
+    if (t.first_localized) put("first_localized", t.first_localized);
+    if (t.guesses) {
+      put("guesses", t.guesses);
+      y << YAML::Comment("localized images that were the global search's unconfirmed best candidate");
+    }
+    if (t.first_right) put("first_within", t.first_right);
+    put("recover_episodes", t.episodes);
+    if (t.episodes) {
+      put("recover_max", t.recover_max);
+      put("recover_mean", t.recover_mean);
+      put("unrecovered", static_cast<int>(t.unrecovered));
+    }
+    if (m.shift_px_evaluated) {
+      put("shift_error_px_mae", m.shift_px_mae);
+      put("shift_error_px_max", m.shift_px_max);
+    }
+    put("query_rows", m.query_rows);
+    put("query_right", m.query_right);
+    put("query_fraction", m.query_fraction);
   }
-  std::ofstream(fs::path(out_dir_) / "summary.yaml") << y.str();
+  y << YAML::EndMap;
+  std::ofstream(fs::path(out_dir_) / "summary.yaml") << y.c_str() << '\n';
   std::string one_line = "dich.report: " + std::to_string(m.repeat_images) + " repeat images, " + std::to_string(m.localized) + " localized";
   if (!gt_file_.empty()) {
     std::ostringstream o;

@@ -22,6 +22,7 @@
 #include <string>
 #include <vector>
 
+#include "dichflow/csv.hpp"
 #include "dichflow/plot/plot.hpp"
 
 namespace fs = std::filesystem;
@@ -33,15 +34,6 @@ struct Column {
   std::map<std::string, std::map<std::string, std::string>> cases;  // "dataset/variant/mode" -> key -> value
 };
 
-std::vector<std::string> split(const std::string& line) {
-  std::vector<std::string> out;
-  std::stringstream ss(line);
-  std::string item;
-  while (std::getline(ss, item, ',')) out.push_back(item);
-  if (!line.empty() && line.back() == ',') out.emplace_back();
-  return out;
-}
-
 struct CaseId {
   std::string dataset, variant, mode;
   std::string key() const { return dataset + "/" + variant + "/" + mode; }
@@ -50,19 +42,14 @@ struct CaseId {
 std::vector<CaseId> read_column(Column& c) {
   std::ifstream in(c.file);
   if (!in) throw std::runtime_error("cannot read " + c.file);
-  std::vector<std::string> header;
+  dichflow::csv::Reader csv(in, c.file, {.comments = true});
+  std::vector<std::string> header, f;
   std::vector<CaseId> order;
-  std::string line;
-  while (std::getline(in, line)) {
-    if (line.empty() || line[0] == '#') continue;
-    auto f = split(line);
-    if (header.empty()) {
-      header = f;
-      if (header.size() < 3 || header[0] != "dataset" || header[1] != "variant" || header[2] != "mode")
-        throw std::runtime_error(c.file + ": expected a header dataset,variant,mode,...");
-      continue;
-    }
-    CaseId id{f.at(0), f.at(1), f.at(2)};
+  if (!csv.next(header) || header.size() < 3 || header[0] != "dataset" || header[1] != "variant" || header[2] != "mode")
+    throw std::runtime_error(csv.where() + ": expected a header dataset,variant,mode,...");
+  while (csv.next(f)) {
+    if (f.size() < 3) throw std::runtime_error(csv.where() + ": expected at least the columns dataset,variant,mode");
+    CaseId id{f[0], f[1], f[2]};
     auto& m = c.cases[id.key()];
     for (std::size_t i = 3; i < header.size() && i < f.size(); ++i) m[header[i]] = f[i];
     order.push_back(id);

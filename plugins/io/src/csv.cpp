@@ -1,10 +1,12 @@
-// io.csv: writes any message stream whose type declares its fields (MessageTraits<T>::fields) as CSV.
+// io.csv: writes any message stream whose type declares its fields (MessageTraits<T>::fields) as CSV, quoted as
+// dichflow/csv.hpp reads it back (libs/csv).
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <stdexcept>
 
+#include <dichflow/csv.hpp>
 #include <dichflow/log.hpp>
 #include <dichflow/message.hpp>
 
@@ -21,7 +23,7 @@ class Row : public FieldSink {
  public:
   void number(std::string_view n, double v) override { add(n, format_number(v)); }
   void integer(std::string_view n, std::int64_t v) override { add(n, std::to_string(v)); }
-  void text(std::string_view n, std::string_view v) override { add(n, csv_quote(std::string(v))); }
+  void text(std::string_view n, std::string_view v) override { add(n, csv::quote(v)); }
   std::vector<std::string> names, values;
 
  private:
@@ -67,7 +69,7 @@ class CsvSink : public Stage {
       type_ = std::string(m.type_name());
       if (header_) {
         std::string line = "frame,stamp";
-        for (auto& n : names_) line += "," + csv_quote(n);
+        for (auto& n : names_) (line += ',') += csv::quote(n);
         write_line(line);
       }
     } else if (row.names != names_) {

@@ -171,14 +171,4 @@ std::string format_number(double v) {
   return std::string(buf, r.ptr);
 }
 
-std::string csv_quote(const std::string& t) {
-  if (t.find_first_of(",\"\r\n") == std::string::npos) return t;
-  std::string out = "\"";
-  for (char c : t) {
-    if (c == '"') out += '"';
-    out += c;
-  }
-  return out + "\"";
-}
-
 }  // namespace dichflow::io

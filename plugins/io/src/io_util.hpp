@@ -28,7 +28,4 @@ bool display_reachable(std::string* why = nullptr);
 // Shortest text that reads back as the same double ("nan" for NaN, "inf"/"-inf").
 std::string format_number(double v);
 
-// RFC 4180 quoting, only when needed (comma, quote, CR or LF in the text).
-std::string csv_quote(const std::string& text);
-
 }  // namespace dichflow::io

@@ -10,6 +10,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include "dichflow/csv.hpp"
 #include "dichflow/msgs/image.hpp"
 #include "dichflow/msgs/robot.hpp"
 #include "dichflow/testing.hpp"
@@ -248,7 +249,24 @@ struct NoFields {
   int x = 0;
 };
 
+// Free text next to numbers: what a hand-split CSV line gets wrong.
+struct Note {
+  std::string label;
+  double value = 0;
+  std::string comment;
+};
+
 }  // namespace
+
+template <>
+struct dichflow::MessageTraits<Note> {
+  static constexpr std::string_view name = "test.Note";
+  static void fields(FieldSink& f, const Note& n) {
+    f("label", n.label);
+    f("value", n.value);
+    f("comment", n.comment);
+  }
+};
 
 template <>
 struct dichflow::MessageTraits<NoFields> {
@@ -256,6 +274,36 @@ struct dichflow::MessageTraits<NoFields> {
 };
 
 namespace {
+
+// What io.csv writes, dichflow::csv::Reader reads back field for field: commas, quotes, line breaks (LF and
+// CRLF), blanks at the ends and a leading '#' inside text fields, under the options the project's readers use.
+TEST(IoCsv, TextFieldsRoundTripThroughTheSharedReader) {
+  TempDir tmp;
+  const std::vector<Note> notes = {{"plain", 1.5, ""},
+                                   {"a,b", -2, "say \"hi\", twice"},
+                                   {"two\nlines", 0.25, "crlf\r\nhere"},
+                                   {"  padded ", 3, "#not a comment"},
+                                   {"\"", 4, ",,"}};
+  GraphHarness h;
+  h.source<Note>("t.note", notes, 0.5);
+  auto r = h.run_string("stages:\n  s: {type: t.note}\n  c: {type: io.csv, params: {path: \"" + (tmp / "n.csv") + "\"}}\nconnections: [s.out -> c.in]\n");
+  ASSERT_TRUE(r.ok()) << r.error;
+  for (bool trim : {false, true}) {
+    auto reader = dichflow::csv::Reader::open(tmp / "n.csv", {.comments = true, .trim = trim});
+    std::vector<std::string> f;
+    ASSERT_TRUE(reader.next(f));
+    EXPECT_EQ(f, (std::vector<std::string>{"frame", "stamp", "label", "value", "comment"}));
+    for (std::size_t i = 0; i < notes.size(); ++i) {
+      ASSERT_TRUE(reader.next(f)) << "row " << i;
+      ASSERT_EQ(f.size(), 5u) << reader.where();
+      EXPECT_EQ(f[0], std::to_string(i));
+      EXPECT_EQ(f[2], notes[i].label) << reader.where();
+      EXPECT_EQ(std::stod(f[3]), notes[i].value) << reader.where();
+      EXPECT_EQ(f[4], notes[i].comment) << reader.where();
+    }
+    EXPECT_FALSE(reader.next(f));
+  }
+}
 
 TEST(IoCsv, TypeWithoutFieldsIsRefusedByName) {
   TempDir tmp;

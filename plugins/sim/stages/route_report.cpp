@@ -10,6 +10,8 @@
 #include <sstream>
 #include <stdexcept>
 
+#include <yaml-cpp/yaml.h>
+
 #include <dichflow/log.hpp>
 #include <dichflow/msgs/robot.hpp>
 #include <dichflow/plot/plot.hpp>
@@ -92,20 +94,29 @@ class RouteReport : public dichflow::Stage {
     for (std::size_t i = 1; i < teach_.poses.size(); ++i)
       teach_length += std::hypot(teach_.poses[i].x - teach_.poses[i - 1].x, teach_.poses[i].y - teach_.poses[i - 1].y);
     const auto& last = samples_.back();
-    std::ostringstream y;
-    y << std::setprecision(5);
-    y << "# sim.route_report: metres; lateral error > 0 = left of the teach path\n";
-    y << "frames: " << samples_.size() << "\ntravelled: " << travelled_ << "\nteach_length: " << teach_length << "\n";
-    y << "threshold: " << threshold_ << "\n";
-    y << "initial_lateral_error: " << samples_.front().lateral << "\n";
-    y << "converged: " << (std::isnan(converged_at) ? "false" : "true") << "\n";
-    // Round-trip digits for the figure that is compared with the threshold (5 digits printed 0.0999996 as 0.1).
-    if (!std::isnan(converged_at)) y << "converged_after: " << converged_at << "\nmax_lateral_error_after: "
-                                     << std::setprecision(std::numeric_limits<double>::max_digits10) << max_after << std::setprecision(5)
-                                     << "\nmean_lateral_error_after: " << (n_after ? sum_after / n_after : 0) << "\n";
-    y << "max_lateral_error: " << max_all << "\nfinal_lateral_error: " << last.lateral << "\nfinal_heading_error_deg: " << last.heading * 180 / M_PI
-      << "\nfinal_arc_length: " << last.arc << "\nremaining_to_end: " << std::max(0.0, teach_length - last.arc) << "\n";
-    std::ofstream(fs::path(out_) / summary_) << y.str();
+    YAML::Emitter y;
+    y.SetDoublePrecision(5);
+    auto put = [&y](const char* key, const auto& value) { y << YAML::Key << key << YAML::Value << value; };
+    y << YAML::Comment("sim.route_report: metres; lateral error > 0 = left of the teach path") << YAML::BeginMap;
+    put("frames", samples_.size());
+    put("travelled", travelled_);
+    put("teach_length", teach_length);
+    put("threshold", threshold_);
+    put("initial_lateral_error", samples_.front().lateral);
+    put("converged", !std::isnan(converged_at));
+    if (!std::isnan(converged_at)) {
+      put("converged_after", converged_at);
+      // Round-trip digits for the figure that is compared with the threshold (5 digits printed 0.0999996 as 0.1).
+      y << YAML::Key << "max_lateral_error_after" << YAML::Value << YAML::DoublePrecision(std::numeric_limits<double>::max_digits10) << max_after;
+      put("mean_lateral_error_after", n_after ? sum_after / n_after : 0.0);
+    }
+    put("max_lateral_error", max_all);
+    put("final_lateral_error", last.lateral);
+    put("final_heading_error_deg", last.heading * 180 / M_PI);
+    put("final_arc_length", last.arc);
+    put("remaining_to_end", std::max(0.0, teach_length - last.arc));
+    y << YAML::EndMap;
+    std::ofstream(fs::path(out_) / summary_) << y.c_str() << '\n';
     {
       std::ofstream csv(fs::path(out_) / "repeat_path.csv");
       csv << "stamp,x,y,theta,lateral_error,heading_error,arc_length,travelled\n" << std::setprecision(7);

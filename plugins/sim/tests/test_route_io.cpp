@@ -80,6 +80,13 @@ TEST(RouteIo, LoadsTeachPosesFromPlainAndRecordTables) {
   EXPECT_EQ(o.columns, "odom_x,odom_y,odom_theta");
   EXPECT_EQ(o.poses[1], (Pose2D{1.2, 0.0, 0.0}));
 
+  // io.csv's quoting: a text column holding a comma or a line break before the pose columns.
+  auto quoted = temp_file("quoted.csv", "frame,stamp,label,x,y,theta\n0,0,\"left, then right\",1.5,0,0\n1,0.1,\"two\nlines\",1.6,0.01,0.02\n");
+  auto q = load_teach_poses(quoted.string());
+  ASSERT_EQ(q.poses.size(), 2u);
+  EXPECT_EQ(q.poses[0], (Pose2D{1.5, 0, 0}));
+  EXPECT_EQ(q.poses[1], (Pose2D{1.6, 0.01, 0.02}));
+
   auto missing = temp_file("nopose.csv", "frame,a,b\n0,1,2\n");
   EXPECT_NE(error_of([&] { load_teach_poses(missing.string()); }).find("no pose columns"), std::string::npos);
   EXPECT_NE(error_of([&] { load_teach_poses(missing.string()); }).find("'frame,a,b'"), std::string::npos);

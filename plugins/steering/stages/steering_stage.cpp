@@ -1,14 +1,15 @@
 // steering.dich: localisation estimates -> velocity commands (thesis section 3.4), as an engine stage.
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <map>
 #include <memory>
 #include <optional>
-#include <sstream>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
+#include <dichflow/csv.hpp>
 #include <dichflow/log.hpp>
 #include <dichflow/msgs/robot.hpp>
 #include <dichflow/plugin.hpp>
@@ -27,45 +28,22 @@ using dichflow::StageSpec;
 using dichflow::msgs::LocalizationEstimate;
 namespace st = dichflow::steering;
 
-std::string trim(const std::string& s) {
-  const auto b = s.find_first_not_of(" \t\r");
-  if (b == std::string::npos) return {};
-  return s.substr(b, s.find_last_not_of(" \t\r") - b + 1);
-}
-
-std::vector<std::string> split_csv(const std::string& line) {
-  std::vector<std::string> out;
-  std::stringstream ss(line);
-  std::string cell;
-  while (std::getline(ss, cell, ',')) out.push_back(trim(cell));
-  return out;
-}
-
-// The teach record's commands: a CSV with a header naming (at least) teach_index, v, omega, in any order.
+// The teach record's commands: a CSV with a header naming (at least) teach_index, v, omega, in any order (e.g.
+// io.csv's file of a record.reader stream: quoted text columns read as written).
 std::map<std::int64_t, st::Twist> load_teach_commands(const std::string& path) {
   std::ifstream in(path);
   if (!in) throw std::runtime_error("cannot open teach_commands file '" + path + "'");
+  dichflow::csv::Reader csv(in, path, {.comments = true, .trim = true});
   std::map<std::int64_t, st::Twist> out;
-  std::string line;
-  int n = 0, ci = -1, cv = -1, cw = -1;
-  bool have_header = false;
-  while (std::getline(in, line)) {
-    ++n;
-    const std::string t = trim(line);
-    if (t.empty() || t[0] == '#') continue;
-    const auto cells = split_csv(t);
-    const std::string where = path + ":" + std::to_string(n) + ": ";
-    if (!have_header) {
-      for (int i = 0; i < static_cast<int>(cells.size()); ++i) {
-        if (cells[i] == "teach_index") ci = i;
-        if (cells[i] == "v") cv = i;
-        if (cells[i] == "omega") cw = i;
-      }
-      if (ci < 0 || cv < 0 || cw < 0)
-        throw std::runtime_error(where + "the header must name the columns teach_index, v, omega (got '" + t + "')");
-      have_header = true;
-      continue;
-    }
+  std::vector<std::string> cells;
+  if (!csv.next(cells)) throw std::runtime_error("teach_commands file '" + path + "' is empty (expected a header teach_index,v,omega)");
+  const int ci = dichflow::csv::column(cells, "teach_index"), cv = dichflow::csv::column(cells, "v"),
+            cw = dichflow::csv::column(cells, "omega");
+  if (ci < 0 || cv < 0 || cw < 0)
+    throw std::runtime_error(csv.where() + ": the header must name the columns teach_index, v, omega (got '" +
+                             dichflow::csv::join(cells) + "')");
+  while (csv.next(cells)) {
+    const std::string where = csv.where() + ": ";
     const int need = std::max({ci, cv, cw});
     if (static_cast<int>(cells.size()) <= need)
       throw std::runtime_error(where + "expected at least " + std::to_string(need + 1) + " columns, got " +
@@ -79,14 +57,13 @@ std::map<std::int64_t, st::Twist> load_teach_commands(const std::string& path) {
       v = std::stod(cells[cv]);
       w = std::stod(cells[cw]);
     } catch (const std::exception&) {
-      throw std::runtime_error(where + "not numbers: '" + t + "'");
+      throw std::runtime_error(where + "not numbers: '" + dichflow::csv::join(cells) + "'");
     }
     if (index < 0) throw std::runtime_error(where + "teach_index must be >= 0");
     if (!std::isfinite(v) || !std::isfinite(w)) throw std::runtime_error(where + "v and omega must be finite");
     if (!out.emplace(index, st::Twist{v, w}).second)
       throw std::runtime_error(where + "teach_index " + std::to_string(index) + " appears twice");
   }
-  if (!have_header) throw std::runtime_error("teach_commands file '" + path + "' is empty (expected a header teach_index,v,omega)");
   return out;
 }
 

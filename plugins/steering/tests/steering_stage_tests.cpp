@@ -179,6 +179,24 @@ TEST_F(SteeringStage, TeachReplayFollowsTheRecordedCommandsWithACorrection) {
   EXPECT_DOUBLE_EQ(c[3].omega, 0.0 - 0.1);
 }
 
+// io.csv quotes a text field holding a comma (here a note between index and v): the columns stay where the
+// header says, and the quoted header name is found.
+TEST_F(SteeringStage, TeachCommandsReadQuotedFieldsAsIoCsvWritesThem) {
+  const auto csv = dir_ / "quoted.csv";
+  std::ofstream(csv) << "frame,stamp,teach_index,note,\"v\",omega\n"
+                        "0,0,0,\"start, slowly\",0.2,0.05\n"
+                        "1,0.1,1,\"a \"\"quoted\"\"\nnote\",0.25,-0.1\n"
+                        "2,0.2,2,,0.3,0\n";
+  auto r = run({est(0, 0.0, 3), est(1, 0.0, 3)}, "mode: teach_replay, teach_commands: " + csv.string() + ", end_margin: 0");
+  ASSERT_TRUE(r.ok()) << r.error;
+  const auto c = commands();
+  ASSERT_EQ(c.size(), 2u);
+  EXPECT_DOUBLE_EQ(c[0].v, 0.2);
+  EXPECT_DOUBLE_EQ(c[0].omega, 0.05);
+  EXPECT_DOUBLE_EQ(c[1].v, 0.25);
+  EXPECT_DOUBLE_EQ(c[1].omega, -0.1);
+}
+
 TEST_F(SteeringStage, TeachReplayUsesTheCommandTheEstimateCarries) {
   auto e0 = est(0, 0.0, 8), e1 = est(1, 5.0, 8);
   e0.teach_v = 0.25;

@@ -9,6 +9,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/videoio.hpp>
 #include <sstream>
+#include <yaml-cpp/yaml.h>
 
 #include <dichflow/msgs/image.hpp>
 #include <dichflow/msgs/route.hpp>
@@ -129,6 +130,31 @@ TEST_F(DichStages, RangeGroundTruthScoresTheDistanceToTheRange) {
   EXPECT_EQ(behind["with_truth"], 48);
   EXPECT_LE(behind["pairing_fraction"], 3.0 / 48);
   EXPECT_NEAR(behind["pairing_mae"], 2.9, 0.2);
+}
+
+// Issue 14: the truth file is read with the shared CSV reader (comment lines, quoted header names) and the
+// summary is written with YAML::Emitter: a file name with a quote in it stays valid YAML, read back as given.
+TEST_F(DichStages, QuotedGroundTruthAndItsNameSurviveIntoTheSummary) {
+  const fs::path gt = dir / "ranges \"quoted\".csv";
+  {
+    std::ofstream f(gt);
+    f << "# ranges of right answers, written by hand\n\"query_index\",first_ref_index,\"last_ref_index\"\n";
+    for (int q = 0; q <= 240; ++q) f << q << ',' << std::max(0, q - 2) << ',' << q + 2 << '\n';
+  }
+  dichflow::testing::GraphHarness h;
+  h.source<Image>("t.frames", repeat(241, 0, 6, 0));
+  h.sink<LocalizationEstimate>("t.estimates");
+  std::string g = graph();
+  const std::string out = "output: " + (dir / "report").string();
+  g.replace(g.find(out), out.size(), out + ", ground_truth: '" + gt.string() + "'");
+  auto r = h.run_string(g);
+  ASSERT_TRUE(r.ok()) << r.error;
+  YAML::Node summary;
+  ASSERT_NO_THROW(summary = YAML::LoadFile((dir / "report" / "summary.yaml").string()));
+  EXPECT_EQ(summary["ground_truth"].as<std::string>(), gt.string());
+  EXPECT_EQ(summary["pairing_truth"].as<std::string>(), "ranges");
+  EXPECT_EQ(summary["with_truth"].as<int>(), 48);
+  EXPECT_GE(summary["pairing_fraction"].as<double>(), 45.0 / 48);
 }
 
 TEST_F(DichStages, AMissingGroundTruthFileIsAnErrorBeforeTheRun) {

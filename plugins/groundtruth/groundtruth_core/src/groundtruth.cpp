@@ -7,6 +7,8 @@
 #include <ostream>
 #include <sstream>
 
+#include <dichflow/csv.hpp>
+
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -247,33 +249,31 @@ std::vector<Match> read_ground_truth(const std::string& path) {
                            " bytes, more than a ground-truth CSV has (256 MB): is it the right file?");
   std::ifstream in(path);
   if (!in) throw GroundTruthError("read_ground_truth: cannot open '" + path + "'");
-  std::string line;
-  if (!std::getline(in, line)) throw GroundTruthError("read_ground_truth: '" + path + "' is empty");
-  if (!line.empty() && line.back() == '\r') line.pop_back();
-  if (line != kGroundTruthHeader) {
-    throw GroundTruthError("read_ground_truth: '" + path + "' line 1 is '" + line + "', expected '" +
-                           kGroundTruthHeader + "'");
-  }
+  csv::Reader table(in, path);
+  std::vector<std::string> fields;
   std::vector<Match> matches;
-  std::size_t line_no = 1;
-  while (std::getline(in, line)) {
-    ++line_no;
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-    if (line.empty()) continue;
-    std::int64_t values[4] = {};
-    const char* p = line.data();
-    const char* end = line.data() + line.size();
-    bool ok = true;
-    for (int i = 0; i < 4 && ok; ++i) {
-      const auto r = std::from_chars(p, end, values[i]);
-      ok = r.ec == std::errc() && (i == 3 ? r.ptr == end : (r.ptr != end && *r.ptr == ','));
-      p = r.ptr + 1;
+  try {
+    if (!table.next(fields)) throw GroundTruthError("read_ground_truth: '" + path + "' is empty");
+    if (csv::join(fields) != kGroundTruthHeader) {
+      throw GroundTruthError("read_ground_truth: '" + path + "' line " + std::to_string(table.line()) + " is '" + csv::join(fields) +
+                             "', expected '" + kGroundTruthHeader + "'");
     }
-    const std::string where = "read_ground_truth: '" + path + "' line " + std::to_string(line_no);
-    if (!ok) throw GroundTruthError(where + ": expected 4 integers, got '" + line + "'");
-    if (values[0] < 0 || values[1] < 0) throw GroundTruthError(where + ": negative frame index");
-    if (values[3] <= 0) throw GroundTruthError(where + ": image_width must be positive");
-    matches.push_back({values[0], values[1], static_cast<int>(values[2]), static_cast<int>(values[3])});
+    while (table.next(fields)) {
+      std::int64_t values[4] = {};
+      bool ok = fields.size() == 4;
+      for (std::size_t i = 0; i < 4 && ok; ++i) {
+        const std::string& f = fields[i];
+        const auto r = std::from_chars(f.data(), f.data() + f.size(), values[i]);
+        ok = r.ec == std::errc() && r.ptr == f.data() + f.size();
+      }
+      const std::string where = "read_ground_truth: '" + path + "' line " + std::to_string(table.line());
+      if (!ok) throw GroundTruthError(where + ": expected 4 integers, got '" + csv::join(fields) + "'");
+      if (values[0] < 0 || values[1] < 0) throw GroundTruthError(where + ": negative frame index");
+      if (values[3] <= 0) throw GroundTruthError(where + ": image_width must be positive");
+      matches.push_back({values[0], values[1], static_cast<int>(values[2]), static_cast<int>(values[3])});
+    }
+  } catch (const csv::ParseError& e) {
+    throw GroundTruthError(std::string("read_ground_truth: ") + e.what());
   }
   return matches;
 }

@@ -2,6 +2,8 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <dichflow/csv.hpp>
+
 #include <algorithm>
 #include <cctype>
 #include <cerrno>
@@ -101,23 +103,20 @@ std::vector<Vec2> load_waypoints(const std::string& path) {
     }
     return waypoints_from_yaml(root, path);
   }
+  // CSV: "x,y" rows, an optional x,y header, '#' comments (whole lines, or after the numbers).
+  dichflow::csv::Reader csv(in, path, {.comments = true, .trim = true});
   std::vector<Vec2> out;
-  std::string line;
-  int n = 0;
+  std::vector<std::string> cells;
   bool first_content = true;
-  while (std::getline(in, line)) {
-    ++n;
-    const auto hash = line.find('#');
-    if (hash != std::string::npos) line.erase(hash);
-    line = trim(line);
-    if (line.empty()) continue;
-    auto cells = split(line, ',');
+  while (csv.next(cells)) {
+    if (auto hash = cells.back().find('#'); hash != std::string::npos) cells.back() = trim(cells.back().substr(0, hash));
+    if (cells.size() == 1 && cells[0].empty()) continue;  // a comment after blanks
     const bool header = first_content && cells.size() == 2 && lower(cells[0]) == "x" && lower(cells[1]) == "y";
     first_content = false;
     if (header) continue;
     Vec2 p;
     if (cells.size() != 2 || !to_double(cells[0], p.x) || !to_double(cells[1], p.y))
-      throw std::runtime_error(path + ":" + std::to_string(n) + ": expected 'x,y' (two numbers), got '" + line + "'");
+      throw std::runtime_error(csv.where() + ": expected 'x,y' (two numbers), got '" + dichflow::csv::join(cells) + "'");
     out.push_back(p);
   }
   if (out.empty()) throw std::runtime_error(path + ": no waypoints in the file");
@@ -129,16 +128,9 @@ TeachPoses load_teach_poses(const std::string& path_in, const std::string& colum
   if (std::filesystem::is_directory(path)) path = (std::filesystem::path(path) / "frames.csv").string();
   std::ifstream in(path);
   if (!in) throw std::runtime_error(path + ": cannot open the teach pose table");
-  std::string line;
-  int n = 0;
-  std::vector<std::string> header;
-  while (header.empty() && std::getline(in, line)) {
-    ++n;
-    line = trim(line);
-    if (line.empty() || line[0] == '#') continue;
-    header = split(line, ',');
-  }
-  if (header.empty()) throw std::runtime_error(path + ": empty file (expected a header row such as frame,x,y,theta)");
+  dichflow::csv::Reader csv(in, path, {.comments = true, .trim = true});
+  std::vector<std::string> header, cells;
+  if (!csv.next(header)) throw std::runtime_error(path + ": empty file (expected a header row such as frame,x,y,theta)");
   auto find = [&](const std::string& name) -> int {
     for (std::size_t i = 0; i < header.size(); ++i)
       if (lower(header[i]) == name) return static_cast<int>(i);
@@ -160,7 +152,7 @@ TeachPoses load_teach_poses(const std::string& path_in, const std::string& colum
   if (used.empty()) {
     std::string have;
     for (auto& h : header) have += (have.empty() ? "" : ",") + h;
-    throw std::runtime_error(path + ":" + std::to_string(n) + ": no pose columns " +
+    throw std::runtime_error(csv.where() + ": no pose columns " +
                              (columns == "auto" ? std::string("(looked for x,y,theta / true_x,... / gt_x,... / odom_x,odom_y,odom_theta)")
                                                 : "for columns=" + columns) +
                              " in the header '" + have + "'");
@@ -169,25 +161,21 @@ TeachPoses load_teach_poses(const std::string& path_in, const std::string& colum
   if (cf < 0) cf = find("frame_number");
   TeachPoses out;
   out.columns = used;
-  while (std::getline(in, line)) {
-    ++n;
-    line = trim(line);
-    if (line.empty() || line[0] == '#') continue;
-    auto cells = split(line, ',');
+  while (csv.next(cells)) {
     const int need = std::max({cx, cy, ct, cf});
     if (static_cast<int>(cells.size()) <= need)
-      throw std::runtime_error(path + ":" + std::to_string(n) + ": " + std::to_string(cells.size()) + " cells, the header has " +
+      throw std::runtime_error(csv.where() + ": " + std::to_string(cells.size()) + " cells, the header has " +
                                std::to_string(header.size()));
     Pose2D p;
     const std::pair<int, double*> want[] = {{cx, &p.x}, {cy, &p.y}, {ct, &p.theta}};
     for (auto [c, dst] : want)
       if (!to_double(cells[c], *dst))
-        throw std::runtime_error(path + ":" + std::to_string(n) + ": column '" + header[c] + "': '" + cells[c] + "' is not a number");
+        throw std::runtime_error(csv.where() + ": column '" + header[c] + "': '" + cells[c] + "' is not a number");
     std::int64_t frame = static_cast<std::int64_t>(out.poses.size());
     if (cf >= 0) {
       double f = 0;
       if (!to_double(cells[cf], f) || f != std::floor(f))
-        throw std::runtime_error(path + ":" + std::to_string(n) + ": column '" + header[cf] + "': '" + cells[cf] + "' is not a frame number");
+        throw std::runtime_error(csv.where() + ": column '" + header[cf] + "': '" + cells[cf] + "' is not a frame number");
       frame = static_cast<std::int64_t>(f);
     }
     out.frames.push_back(frame);

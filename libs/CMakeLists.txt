@@ -1,0 +1,2 @@
+# Shared plain C++ libraries: no engine types, no plugin of their own; plugins, tools and apps link them.
+add_subdirectory(csv)
