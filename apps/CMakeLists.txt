@@ -7,8 +7,8 @@ set_target_properties(dichflow PROPERTIES INSTALL_RPATH "$ORIGIN/../${CMAKE_INST
 add_dependencies(dichflow dichflow-plugin-scanner)
 install(TARGETS dichflow EXPORT dichflowTargets RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
-# Parameter sweeps over a graph (extremis experiments). Draws with plot_core from plugins/plot.
-if("plot" MATCHES "^(${DICHFLOW_PLUGIN_FILTER})$")
+# Parameter sweeps over a graph (extremis experiments). Draws with plot_core (libs/plot).
+if(TARGET plot_core)
   add_executable(dichflow-sweep dichflow_sweep.cpp)
   target_link_libraries(dichflow-sweep PRIVATE dichflow_core plot_core yaml-cpp CLI11::CLI11)
   target_compile_options(dichflow-sweep PRIVATE ${DICHFLOW_WARNINGS})

@@ -12,7 +12,7 @@ jobs="${JOBS:-$(nproc)}"
 start=$(date +%s)
 
 cmake -S "$here" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -g1" \
-  -DDICHFLOW_SANITIZE=ON -DDICHFLOW_BUILD_BENCHMARKS=OFF "-DDICHFLOW_PLUGIN_FILTER=testing|record|dich|io|sim|plot" > /dev/null
+  -DDICHFLOW_SANITIZE=ON -DDICHFLOW_BUILD_BENCHMARKS=OFF "-DDICHFLOW_PLUGIN_FILTER=testing|record|dich|io|sim" > /dev/null
 # Only what the chosen tests and graphs use (their plugin dependencies come with them).
 cmake --build "$build" -j "$jobs" --target dichflow dichflow-plugin-scanner engine_tests record_core_tests \
   record_stage_tests dich_algo_tests dich_stage_tests offline_repeat_tests > "$build/sanitize-build.log" 2>&1 ||

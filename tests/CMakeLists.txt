@@ -15,7 +15,7 @@ if(TARGET dichflow_plugin_ros)
   add_dependencies(cli_tests dichflow_plugin_ros)
   target_compile_definitions(cli_tests PRIVATE DICHFLOW_HAVE_ROS_PLUGIN=1)
 endif()
-# The sweep test runs graphs/extremis/contrast.yaml with dichflow-sweep, which every build with plugins/plot
+# The sweep test runs graphs/extremis/contrast.yaml with dichflow-sweep, which every build with libs/plot
 # has (the test fails when it is missing then).
 if(TARGET plot_core AND TARGET dichflow_plugin_extremis AND TARGET dichflow_plugin_dich
    AND TARGET dichflow_plugin_record AND TARGET dichflow_plugin_io)

@@ -42,8 +42,8 @@ if(DICHFLOW_BUILD_BENCHMARKS)
 endif()
 
 # The engine plugin (thin stage adapters over dich_algo). It reads teach records (plugins/record) and draws
-# the report figures (plugins/plot), so it is built when those folders are part of the build.
-if("record" MATCHES "^(${DICHFLOW_PLUGIN_FILTER})$" AND "plot" MATCHES "^(${DICHFLOW_PLUGIN_FILTER})$")
+# the report figures (libs/plot, always built), so it is built when the record folder is part of the build.
+if("record" MATCHES "^(${DICHFLOW_PLUGIN_FILTER})$")
   dichflow_add_plugin(dich
     SOURCES stages/plugin.cpp stages/dich_params.cpp stages/teach_memory_resource.cpp
             stages/localization_stages.cpp stages/report_sink.cpp stages/teach_cache_sink.cpp

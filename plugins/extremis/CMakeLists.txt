@@ -26,7 +26,7 @@ if(DICHFLOW_BUILD_TESTS)
 endif()
 
 # ---- scripts/accuracy.sh's table and plot writer (docs/accuracy.md) ------------------------------------------
-if("plot" MATCHES "^(${DICHFLOW_PLUGIN_FILTER})$")
+if(TARGET plot_core)
   add_executable(dichflow-accuracy-report tools/accuracy_report.cpp)
   target_link_libraries(dichflow-accuracy-report PRIVATE plot_core dichflow_csv CLI11::CLI11)
   target_compile_options(dichflow-accuracy-report PRIVATE ${DICHFLOW_WARNINGS})

@@ -37,8 +37,8 @@ dichflow_add_plugin(sim
   SOURCES stages/plugin.cpp stages/world_resource.cpp stages/camera_source.cpp stages/drive_sink.cpp
           stages/route_driver.cpp stages/ground_truth.cpp
   LIBS sim_core sim_messages dichflow::msgs)
-# The route report draws with plot_core (plugins/plot) when that folder is part of the build.
-if("plot" MATCHES "^(${DICHFLOW_PLUGIN_FILTER})$")
+# The route report draws with plot_core (libs/plot).
+if(TARGET plot_core)
   target_sources(dichflow_plugin_sim PRIVATE stages/route_report.cpp)
   target_link_libraries(dichflow_plugin_sim PRIVATE plot_core yaml-cpp)
   target_compile_definitions(dichflow_plugin_sim PRIVATE DICHFLOW_SIM_HAVE_PLOT)

@@ -9,6 +9,6 @@ void register_camera(dichflow::PluginRegistrar& r);
 void register_drive(dichflow::PluginRegistrar& r);
 void register_route_driver(dichflow::PluginRegistrar& r);
 void register_ground_truth(dichflow::PluginRegistrar& r);
-void register_route_report(dichflow::PluginRegistrar& r);  // needs plot_core (plugins/plot)
+void register_route_report(dichflow::PluginRegistrar& r);  // needs plot_core (libs/plot)
 
 }  // namespace dichflow::sim::stages

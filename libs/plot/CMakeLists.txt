@@ -1,6 +1,7 @@
 # Thesis-style figures (plot_core): similarity / shift maps, x-y paths, line plots — OpenCV drawing only.
-add_library(plot_core STATIC plot_core/src/plot.cpp)
-target_include_directories(plot_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/plot_core/include)
+# A library, not a plugin: dich.report, sim.route_report, dichflow-sweep and the accuracy report draw with it.
+add_library(plot_core STATIC src/plot.cpp)
+target_include_directories(plot_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 find_package(PNG REQUIRED)  # save_png (libpng: imgcodecs' dependencies cost ~35 MB of RSS in every graph that plots)
 target_link_libraries(plot_core PUBLIC opencv_core PRIVATE opencv_imgproc PNG::PNG)
 target_compile_options(plot_core PRIVATE ${DICHFLOW_WARNINGS})
