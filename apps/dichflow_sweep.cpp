@@ -10,7 +10,7 @@
 //
 // For each value v the graph runs with --set KEY=v and --set output=OUTPUT/<KEY=v>, where <KEY=v> is a single
 // folder name ('/' and other characters a file name cannot hold become '_'); then the summary file (a flat YAML
-// map; its numbers are tabulated) is read. Writes OUTPUT/table.csv and OUTPUT/<figure>_vs_<KEY>.png. When every
+// map; its numbers are tabulated) is read. Writes OUTPUT/table.csv and OUTPUT/<figure>_vs_<KEY>.png (and .svg with --svg). When every
 // value is a number the x axis is numeric; otherwise the values are categories, plotted in the order given.
 #include <CLI/CLI.hpp>
 
@@ -94,6 +94,8 @@ int main(int argc, char** argv) {
   app.add_option("--set", sets, "Fixed overrides for every run (KEY=VALUE)");
   app.add_option("--plugin-path", plugin_dirs, "Extra plugin directory (repeatable)");
   app.add_option("--title", title, "Figure title");
+  bool svg = false;
+  app.add_flag("--svg", svg, "Also write every plot as SVG beside its PNG (vector, for papers)");
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -213,7 +215,7 @@ int main(int argc, char** argv) {
       }
       lp.series.push_back(s);
       const auto png = (fs::path(output) / (file_name_part(figure) + "_vs_" + file_name_part(key) + ".png")).string();
-      dichflow::plot::save_png(png, dichflow::plot::render_lines(lp).image);
+      dichflow::plot::save(png, lp, svg);
       std::cout << "plot:  " << png << "\n";
     }
   } catch (const std::exception& e) {

@@ -147,6 +147,7 @@ dichflow::StageSpec ReportSink::spec() {
       .unit("camera frames");
   s.param<std::string>("title", "", "figure title (default: the output directory's name)");
   s.param<bool>("plots", true, "write the map PNGs at the end");
+  s.param<bool>("svg", false, "also write the maps as SVG beside the PNGs (similarity_map.svg, shift_map.svg: vector, for papers)");
   s.param<std::int64_t>("max_map_columns", 2048,
                         "map columns kept for the figures (~2.4 KB each); past it neighbours are merged pairwise, so a long online "
                         "run's report stays under ~5 MB instead of growing ~50 MB an hour; 0 = one column per repeat image")
@@ -163,6 +164,7 @@ void ReportSink::configure(const dichflow::Config& c) {
   frame_tol_ = c.get<double>("frame_tolerance");
   title_ = c.get<std::string>("title");
   plots_ = c.get<bool>("plots");
+  svg_ = c.get<bool>("svg");
   sim_columns_ = MapColumns(static_cast<std::size_t>(c.get<std::int64_t>("max_map_columns")));
   shift_columns_ = MapColumns(static_cast<std::size_t>(c.get<std::int64_t>("max_map_columns")));
   if (title_.empty()) title_ = fs::path(out_dir_).filename().string();
@@ -468,8 +470,8 @@ void ReportSink::save_plots() {
   const double span = std::max(16.0, std::ceil(gt_shift_span * 1.5 / 8) * 8);
   sh.y_min = -span;
   sh.y_max = span;
-  plot::save_png((fs::path(out_dir_) / "similarity_map.png").string(), plot::render_map(sim).image);
-  if (!sh.columns.empty()) plot::save_png((fs::path(out_dir_) / "shift_map.png").string(), plot::render_map(sh).image);
+  plot::save((fs::path(out_dir_) / "similarity_map.png").string(), sim, svg_);
+  if (!sh.columns.empty()) plot::save((fs::path(out_dir_) / "shift_map.png").string(), sh, svg_);
 }
 
 }  // namespace dich::stages

@@ -75,7 +75,7 @@ class ReportSink : public dichflow::Stage {
   std::string shift_truth_;  // load_route_ground_truth's kind of shift truth
   bool truth_is_ranges() const { return !gt_.empty() && gt_.front().range; }  // a file has one kind of rows
   double pair_tol_ = 2, shift_tol_ = 4, frame_tol_ = 5;
-  bool plots_ = true;
+  bool plots_ = true, svg_ = false;
   std::vector<GroundTruthRow> gt_;
   std::vector<Row> rows_;
   MapColumns sim_columns_, shift_columns_;

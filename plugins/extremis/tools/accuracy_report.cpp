@@ -252,12 +252,13 @@ std::string markdown_tables(const std::vector<Column>& cols, const std::vector<C
   return md.str();
 }
 
-void plot_mode(const std::vector<Column>& cols, const std::vector<CaseId>& cases, const std::string& mode, const std::string& file) {
+void plot_mode(const std::vector<Column>& cols, const std::vector<CaseId>& cases, const std::string& mode, const std::string& file,
+               bool svg) {
   namespace plot = dichflow::plot;
   plot::LinePlot lp;
   lp.title = "fraction of difference images within +-5 camera frames, initial: " + mode;
   lp.x_label = "case # (table in docs/accuracy.md)";
-  lp.y_label = "within +-5 frames";
+  lp.y_label = "fraction within +-5 teach camera frames";
   lp.y_min = 0;
   lp.y_max = 1.05;
   lp.width = 1000;
@@ -280,7 +281,7 @@ void plot_mode(const std::vector<Column>& cols, const std::vector<CaseId>& cases
     lp.x_max = n + 0.5;
     lp.series.push_back(std::move(s));
   }
-  plot::save_png(file, plot::render_lines(lp).image);
+  plot::save(file, lp, svg);
 }
 
 }  // namespace
@@ -293,6 +294,8 @@ int main(int argc, char** argv) {
   app.add_option("--markdown", markdown, "markdown file whose generated part (between the accuracy markers) is replaced")->required();
   app.add_option("--images", images, "directory for accuracy-<mode>.png")->required();
   app.add_option("--image-link", image_link, "path to the images as written in the markdown (default: relative to the markdown file)");
+  bool svg = false;
+  app.add_flag("--svg", svg, "also write each plot as SVG beside its PNG (accuracy-<mode>.svg, for papers)");
   CLI11_PARSE(app, argc, argv);
   try {
     std::vector<Column> cols;
@@ -310,7 +313,7 @@ int main(int argc, char** argv) {
     }
     fs::create_directories(images);
     if (image_link.empty()) image_link = fs::relative(fs::absolute(images), fs::absolute(markdown).parent_path()).string();
-    for (const auto& mode : modes) plot_mode(cols, cases, mode, (fs::path(images) / ("accuracy-" + mode + ".png")).string());
+    for (const auto& mode : modes) plot_mode(cols, cases, mode, (fs::path(images) / ("accuracy-" + mode + ".png")).string(), svg);
 
     const std::string begin = "<!-- accuracy:begin -->", end = "<!-- accuracy:end -->";
     std::string text;

@@ -40,6 +40,7 @@ class RouteReport : public dichflow::Stage {
     s.param<std::string>("summary", "navigation.yaml", "file name of the summary in `output`");
     s.param<double>("threshold", 0.10, "lateral error counted as 'on the route'").min(0).unit("m");
     s.param<std::string>("title", "", "figure title (default: the output directory's name)");
+    s.param<bool>("svg", false, "also write every figure as SVG beside its PNG (path.svg, lateral_error.svg: vector, for papers)");
     return s;
   }
   void configure(const Config& c) override {
@@ -48,6 +49,7 @@ class RouteReport : public dichflow::Stage {
     threshold_ = c.get<double>("threshold");
     title_ = c.get<std::string>("title");
     summary_ = c.get<std::string>("summary");
+    svg_ = c.get<bool>("svg");
     if (summary_.empty() || fs::path(summary_).has_parent_path())
       throw std::invalid_argument("summary must be a plain file name (it is written into `output`), got '" + summary_ + "'");
     if (title_.empty()) title_ = fs::path(out_).filename().string();
@@ -128,7 +130,7 @@ class RouteReport : public dichflow::Stage {
     pp.title = title_ + ": teach (dashed) and repeat (full) paths";
     for (auto& t : teach_.poses) pp.teach.push_back({t.x, t.y});
     for (auto& s : samples_) pp.repeat.push_back({s.x, s.y});
-    plot::save_png((fs::path(out_) / "path.png").string(), plot::render_path(pp).image);
+    plot::save((fs::path(out_) / "path.png").string(), pp, svg_);
     plot::LinePlot lp;
     lp.title = title_ + ": lateral error along the route";
     lp.x_label = "distance travelled (m)";
@@ -139,7 +141,7 @@ class RouteReport : public dichflow::Stage {
     for (auto& s : samples_) err.points.push_back({s.travelled, s.lateral});
     lp.series = {err, hi, lo};
     lp.legend = plot::Corner::TopRight;
-    plot::save_png((fs::path(out_) / "lateral_error.png").string(), plot::render_lines(lp).image);
+    plot::save((fs::path(out_) / "lateral_error.png").string(), lp, svg_);
     std::ostringstream msg;
     msg << std::setprecision(3) << "sim.route_report: " << travelled_ << " m travelled, lateral error " << samples_.front().lateral << " -> "
         << last.lateral << " m, " << (std::isnan(converged_at) ? std::string("never within ") + std::to_string(threshold_).substr(0, 4) + " m"
@@ -155,6 +157,7 @@ class RouteReport : public dichflow::Stage {
   };
   TeachPoses teach_;
   std::string out_, title_, summary_;
+  bool svg_ = false;
   double threshold_ = 0.1, travelled_ = 0;
   std::vector<Sample> samples_;
 };

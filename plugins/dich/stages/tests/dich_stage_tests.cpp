@@ -146,9 +146,15 @@ TEST_F(DichStages, QuotedGroundTruthAndItsNameSurviveIntoTheSummary) {
   h.sink<LocalizationEstimate>("t.estimates");
   std::string g = graph();
   const std::string out = "output: " + (dir / "report").string();
-  g.replace(g.find(out), out.size(), out + ", ground_truth: '" + gt.string() + "'");
+  g.replace(g.find(out), out.size(), out + ", ground_truth: '" + gt.string() + "', svg: true");
   auto r = h.run_string(g);
   ASSERT_TRUE(r.ok()) << r.error;
+  for (const char* f : {"similarity_map.png", "similarity_map.svg", "shift_map.png", "shift_map.svg"})
+    EXPECT_TRUE(fs::exists(dir / "report" / f)) << f << " (svg: true writes the maps as SVG too)";
+  std::ifstream svg(dir / "report" / "similarity_map.svg");
+  std::stringstream svg_text;
+  svg_text << svg.rdbuf();
+  EXPECT_NE(svg_text.str().find(">ground truth</text>"), std::string::npos) << "the legend names the truth";
   YAML::Node summary;
   ASSERT_NO_THROW(summary = YAML::LoadFile((dir / "report" / "summary.yaml").string()));
   EXPECT_EQ(summary["ground_truth"].as<std::string>(), gt.string());

@@ -1,6 +1,6 @@
 // Thesis-style figures drawn with OpenCV only (no plotting library): similarity maps, shift maps, x-y paths
-// and line plots, written as PNG. Coordinates of every panel are exposed (Axes) so callers and tests can
-// find where a data point landed in the image.
+// and line plots, written as PNG and, for papers, as SVG (the same drawing as vector elements). Coordinates of
+// every panel are exposed (Axes) so callers and tests can find where a data point landed in the image.
 #pragma once
 
 #include <limits>
@@ -44,6 +44,8 @@ struct MapColumn {
   std::vector<double> values;  // NaN = no value (left blank)
 };
 
+enum class Corner { TopLeft, TopRight, BottomLeft, BottomRight };  // where a legend goes
+
 enum class Normalisation {
   PerColumn,  // each column scaled to its own [min, max]: readable when column sums vary (aROI counts)
   Global,     // one [min, max] over the whole map
@@ -54,9 +56,15 @@ struct MapPlot {
   Polyline estimate;       // full line; e.g. (repeat j, paired teach p(j))
   Polyline ground_truth;   // dashed line; sparse points are joined and linearly interpolated for the error
   std::string title;
-  std::string x_label = "repeat image index";
-  std::string y_label = "teach image index";
-  std::string error_label = "pairing error";
+  // Units on every axis: indices count difference images (J); the error panel says its unit.
+  std::string x_label = "repeat image (J index)";
+  std::string y_label = "teach image (J index)";
+  std::string error_label = "pairing error (teach images)";
+  std::string estimate_label = "estimate";      // legend entries (shown for the lines that have points)
+  std::string truth_label = "ground truth";
+  Corner legend = Corner::TopLeft;
+  std::string value_label = "similarity";       // caption of the grey-scale bar
+  bool grey_bar = true;                         // the grey-scale bar right of the map (high at the top)
   Normalisation normalisation = Normalisation::PerColumn;
   bool higher_is_darker = true;   // similarity / likelihood: darker = higher
   // Data range; NaN = from the columns and lines.
@@ -76,14 +84,14 @@ struct Figure {
   cv::Mat image;      // CV_8UC3
   Axes main;          // the map / path / line plot panel
   Axes error;         // the error graph under a map (area empty when absent)
+  cv::Rect legend;    // the legend box (empty when there is none)
+  cv::Rect grey_bar;  // a map's grey-scale bar, inside its frame (empty when there is none)
 };
 
 // Similarity map (thesis Figs 5.3, 5.5) or shift map (Fig 5.4) — the same drawing with other labels.
 Figure render_map(const MapPlot& plot);
 MapPlot similarity_map_defaults();   // labels for a similarity map
-MapPlot shift_map_defaults();        // labels for a shift map ("shift (pixels)", "shift error")
-
-enum class Corner { TopLeft, TopRight, BottomLeft, BottomRight };  // where a legend goes
+MapPlot shift_map_defaults();        // labels for a shift map ("shift (J px)", "shift error (J px)", "shift likelihood")
 
 struct PathPlot {
   Polyline teach;     // metres, dashed
@@ -137,7 +145,19 @@ void draw_polyline(cv::Mat& image, const Axes& axes, const Polyline& points, con
 // "Nice" tick positions (1, 2, 5 x 10^k steps) covering [lo, hi], about target_count of them.
 std::vector<double> nice_ticks(double lo, double hi, int target_count = 6);
 
+// The same figures as SVG documents: lines, text, legend and frames as vector elements; a map's grey cells and
+// its grey bar as embedded PNG images (drawn without smoothing).
+std::string render_map_svg(const MapPlot& plot);
+std::string render_path_svg(const PathPlot& plot);
+std::string render_lines_svg(const LinePlot& plot);
+
 // Writes a PNG; throws std::runtime_error naming the path on failure.
 void save_png(const std::string& path, const cv::Mat& image);
+void save_svg(const std::string& path, const std::string& svg);
+// Writes the figure at `path` (PNG; SVG when the path ends in .svg) and, with also_svg, its SVG beside the PNG
+// (same name, .svg). Throws std::runtime_error naming the path on failure.
+void save(const std::string& path, const MapPlot& plot, bool also_svg = false);
+void save(const std::string& path, const PathPlot& plot, bool also_svg = false);
+void save(const std::string& path, const LinePlot& plot, bool also_svg = false);
 
 }  // namespace dichflow::plot
