@@ -21,7 +21,7 @@ packages=(
   xvfb xauth                     # the ground-truth tool's window test runs under a virtual X server
   time                           # /usr/bin/time: peak memory in scripts/bench-offline.sh
   ros-core python3-rostopic python3-rosbag libroscpp-dev librosbag-dev libsensor-msgs-dev libgeometry-msgs-dev libnav-msgs-dev libstd-msgs-dev pluginlib-dev  # plugins/ros (ROS 1): roscore, rosbag record and the headers; pluginlib-dev for rosbag/bag.h
-  libavformat-dev libavcodec-dev libswscale-dev libjpeg-dev  # videos read in place of records (record_core/src/video.cpp)
+  libavformat-dev libavcodec-dev libswscale-dev libjpeg-dev  # videos read in place of records (plugins/record/lib/src/video.cpp)
   libpng-dev                     # plot_core writes PNGs itself (OpenCV imgcodecs loads ~80 libraries)
   libexpat1-dev                  # plot_core_tests parse the SVG figures they check
   libdeflate-dev                 # record frames' CRC-32, several times faster than zlib's

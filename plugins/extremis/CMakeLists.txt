@@ -1,7 +1,7 @@
 # Extremis degradations (extremis_core): contrast reduction (thesis Eq. 5.1), centred occlusion (5.3.2),
 # brightness, and derived teach/repeat pairs with exact ground truth (derive.hpp).
-add_library(extremis_core STATIC extremis_core/src/extremis.cpp extremis_core/src/derive.cpp)
-target_include_directories(extremis_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/extremis_core/include)
+add_library(extremis_core STATIC lib/src/extremis.cpp lib/src/derive.cpp)
+target_include_directories(extremis_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/lib/include)
 target_link_libraries(extremis_core PUBLIC opencv_core PRIVATE opencv_imgproc)
 target_compile_options(extremis_core PRIVATE ${DICHFLOW_WARNINGS})
 set_target_properties(extremis_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
@@ -19,7 +19,7 @@ dichflow_add_plugin(extremis SOURCES stages/extremis_stages.cpp LIBS extremis_co
 
 if(DICHFLOW_BUILD_TESTS)
   dichflow_add_gtest(extremis_stage_tests
-    SOURCES stages/tests/extremis_stage_tests.cpp
+    SOURCES tests/extremis_stage_tests.cpp
     LIBS dichflow_testing dichflow::msgs opencv_imgproc
     LABELS extremis engine)
   add_dependencies(extremis_stage_tests dichflow_plugin_extremis)
@@ -35,7 +35,7 @@ endif()
 # The derived-repeat graph end to end on the real dashcam drive (skips without ../shared/data).
 if(DICHFLOW_BUILD_TESTS AND "record" MATCHES "^(${DICHFLOW_PLUGIN_FILTER})$")
   dichflow_add_gtest(extremis_derive_tests
-    SOURCES stages/tests/derive_graph_test.cpp
+    SOURCES tests/derive_graph_test.cpp
     LIBS dichflow_testing record_core opencv_imgproc opencv_videoio
     LABELS accuracy extremis engine
     TIMEOUT 300)

@@ -1,6 +1,6 @@
 # Ground-truth tool logic (groundtruth_core), window-free: key handling, overlay, match file I/O.
-add_library(groundtruth_core STATIC groundtruth_core/src/groundtruth.cpp)
-target_include_directories(groundtruth_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/groundtruth_core/include)
+add_library(groundtruth_core STATIC lib/src/groundtruth.cpp)
+target_include_directories(groundtruth_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/lib/include)
 target_link_libraries(groundtruth_core PUBLIC opencv_core PRIVATE opencv_imgproc dichflow_csv)
 target_compile_options(groundtruth_core PRIVATE ${DICHFLOW_WARNINGS})
 set_target_properties(groundtruth_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
@@ -25,7 +25,7 @@ if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/../record/CMakeLists.txt" AND "record" MA
     LIBS groundtruth_core record_core groundtruth_messages opencv_highgui opencv_imgcodecs opencv_imgproc Threads::Threads)
   if(DICHFLOW_BUILD_TESTS)
     dichflow_add_gtest(groundtruth_stage_tests
-      SOURCES stages/tests/groundtruth_stage_tests.cpp
+      SOURCES tests/groundtruth_stage_tests.cpp
       LIBS groundtruth_core record_core groundtruth_messages dichflow_testing opencv_imgcodecs opencv_imgproc
       LABELS groundtruth engine
       TIMEOUT 120)

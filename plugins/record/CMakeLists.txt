@@ -19,20 +19,20 @@ find_path(DICHFLOW_DEFLATE_INCLUDE libdeflate.h)
 if(NOT DICHFLOW_DEFLATE_LIBRARY OR NOT DICHFLOW_DEFLATE_INCLUDE)
   message(FATAL_ERROR "record_core needs libdeflate (Debian/Ubuntu: apt-get install libdeflate-dev)")
 endif()
-# Videos read in place of records (record_core/src/video.cpp): FFmpeg's demuxer and decoders (what OpenCV's
+# Videos read in place of records (lib/src/video.cpp): FFmpeg's demuxer and decoders (what OpenCV's
 # videoio uses too) and libjpeg-turbo for MJPEG straight to luminance.
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(DICHFLOW_FFMPEG REQUIRED libavformat libavcodec libavutil libswscale)
 find_package(JPEG REQUIRED)
 
 add_library(record_core STATIC
-  record_core/src/format.cpp
-  record_core/src/metadata.cpp
-  record_core/src/writer.cpp
-  record_core/src/reader.cpp
-  record_core/src/convert.cpp
-  record_core/src/video.cpp)
-target_include_directories(record_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/record_core/include)
+  lib/src/format.cpp
+  lib/src/metadata.cpp
+  lib/src/writer.cpp
+  lib/src/reader.cpp
+  lib/src/convert.cpp
+  lib/src/video.cpp)
+target_include_directories(record_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/lib/include)
 target_link_libraries(record_core
   PUBLIC opencv_core
   PRIVATE opencv_imgcodecs opencv_videoio yaml-cpp ${DICHFLOW_ZSTD_TARGET} ${DICHFLOW_DEFLATE_LIBRARY} JPEG::JPEG ${CMAKE_DL_LIBS})
@@ -66,7 +66,7 @@ dichflow_add_plugin(record SOURCES stages/record_stages.cpp LIBS record_core rec
 
 if(DICHFLOW_BUILD_TESTS)
   dichflow_add_gtest(record_stage_tests
-    SOURCES stages/tests/record_stage_tests.cpp
+    SOURCES tests/record_stage_tests.cpp
     LIBS record_core record_messages dichflow_testing dichflow::msgs opencv_imgcodecs opencv_videoio
     LABELS record engine
     TIMEOUT 300)

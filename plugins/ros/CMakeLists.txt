@@ -1,8 +1,8 @@
 # ROS 1 (Debian 12's packages): live topics (images, odometry, commands in; /cmd_vel, the difference image and
 # the DICH localisation out) and bags. Built only when the ROS 1 development packages are there.
 #
-# ros1/   the ROS side behind plain types (C++17: ROS 1's generated message headers do not compile as C++20);
-#         a ROS 2 twin would implement the same ros1/bridge.hpp interface in a folder beside it.
+# lib/    the ROS 1 side behind plain types (C++17: ROS 1's generated message headers do not compile as C++20),
+#         include "ros1/bridge.hpp"; a ROS 2 twin would implement the same interface in a library beside it.
 # stages/ the engine adapters (C++20, no ROS header).
 find_package(PkgConfig QUIET)
 if(PKG_CONFIG_FOUND)
@@ -43,9 +43,9 @@ if(_ros_missing)
   return()
 endif()
 
-add_library(dichflow_ros1 STATIC ros1/src/convert.cpp ros1/src/ros_types.cpp ros1/src/node.cpp ros1/src/bag.cpp)
+add_library(dichflow_ros1 STATIC lib/src/convert.cpp lib/src/ros_types.cpp lib/src/node.cpp lib/src/bag.cpp)
 set_target_properties(dichflow_ros1 PROPERTIES CXX_STANDARD 17 POSITION_INDEPENDENT_CODE ON)
-target_include_directories(dichflow_ros1 PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/ros1/include)
+target_include_directories(dichflow_ros1 PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/lib/include)
 set(_ros_private_includes ${DICHFLOW_ROS_MSGS_INCLUDE} ${DICHFLOW_ROSBAG_INCLUDE})
 foreach(v IN LISTS _ros_extra_includes)
   list(APPEND _ros_private_includes ${${v}})

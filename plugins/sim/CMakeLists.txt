@@ -1,14 +1,14 @@
 # Engine-independent simulator for DICH teach-and-repeat experiments (see README.md).
 add_library(sim_core STATIC
-  core/src/world.cpp
-  core/src/texture.cpp
-  core/src/renderer.cpp
-  core/src/drive.cpp
-  core/src/route.cpp
-  core/src/route_io.cpp)
+  lib/src/world.cpp
+  lib/src/texture.cpp
+  lib/src/renderer.cpp
+  lib/src/drive.cpp
+  lib/src/route.cpp
+  lib/src/route_io.cpp)
 target_include_directories(sim_core
-  PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/core/include
-  PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/core/src)
+  PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/lib/include
+  PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/lib/src)
 target_link_libraries(sim_core PUBLIC opencv_core PRIVATE opencv_imgproc yaml-cpp dichflow_csv)
 target_compile_options(sim_core PRIVATE ${DICHFLOW_WARNINGS})
 set_target_properties(sim_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
@@ -46,7 +46,7 @@ endif()
 
 if(DICHFLOW_BUILD_TESTS)
   dichflow_add_gtest(sim_stage_tests
-    SOURCES stages/tests/test_sim_stages.cpp
+    SOURCES tests/test_sim_stages.cpp
     LIBS sim_core sim_messages dichflow_testing dichflow::msgs
     LABELS sim
     TIMEOUT 300)
@@ -57,7 +57,7 @@ if(DICHFLOW_BUILD_TESTS)
 endif()
 
 if(DICHFLOW_BUILD_BENCHMARKS)
-  add_executable(sim_stage_bench stages/bench/bench_stages.cpp)
+  add_executable(sim_stage_bench bench/bench_stages.cpp)
   target_link_libraries(sim_stage_bench PRIVATE sim_core dichflow_testing dichflow::msgs)
   target_compile_options(sim_stage_bench PRIVATE ${DICHFLOW_WARNINGS})
   add_dependencies(sim_stage_bench dichflow_plugin_sim)

@@ -1,8 +1,8 @@
 # Steering rules of DICH (thesis section 3.4) and the teach-replay variant: engine-independent library.
 add_library(steering_core STATIC
-  steering_core/src/steering.cpp)
+  lib/src/steering.cpp)
 target_include_directories(steering_core PUBLIC
-  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/steering_core/include>)
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/lib/include>)
 target_compile_options(steering_core PRIVATE ${DICHFLOW_WARNINGS})
 set_target_properties(steering_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
 

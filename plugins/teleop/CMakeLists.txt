@@ -1,10 +1,10 @@
 # Keyboard teleoperation (raw terminal, key decoding, key scripts): engine-independent library.
 add_library(teleop_core STATIC
-  teleop_core/src/keys.cpp
-  teleop_core/src/terminal.cpp
-  teleop_core/src/script.cpp)
+  lib/src/keys.cpp
+  lib/src/terminal.cpp
+  lib/src/script.cpp)
 target_include_directories(teleop_core PUBLIC
-  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/teleop_core/include>)
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/lib/include>)
 target_compile_options(teleop_core PRIVATE ${DICHFLOW_WARNINGS})
 set_target_properties(teleop_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
 

@@ -1,3 +1,3 @@
 # Test stages for graph-level tests, written in YAML or C++ (see docs/testing.md):
 # counters, workers, joins, failures, golden-file sinks.
-dichflow_add_plugin(testing SOURCES testing_stages.cpp)
+dichflow_add_plugin(testing SOURCES stages/testing_stages.cpp)

@@ -1,11 +1,11 @@
 # YP-Spur client for T-Frog motor boards. libypspur is loaded at run time (dlopen), so neither building
 # nor testing needs YP-Spur installed; the tests use a stand-in libypspur.so built below.
 add_library(tfrog_client STATIC
-  tfrog_client/src/client.cpp
-  tfrog_client/src/supervisor_link.cpp
-  tfrog_client/src/ypspur_api.cpp)
+  lib/src/client.cpp
+  lib/src/supervisor_link.cpp
+  lib/src/ypspur_api.cpp)
 target_include_directories(tfrog_client PUBLIC
-  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/tfrog_client/include>)
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/lib/include>)
 target_link_libraries(tfrog_client PUBLIC Threads::Threads PRIVATE ${CMAKE_DL_LIBS})
 target_compile_options(tfrog_client PRIVATE ${DICHFLOW_WARNINGS})
 set_target_properties(tfrog_client PROPERTIES POSITION_INDEPENDENT_CODE ON)
@@ -19,7 +19,7 @@ dichflow_add_plugin(tfrog
 # looks for it beside the module it is linked into, so it lands beside the plugin, built and installed.
 add_executable(dichflow-tfrog-supervisor supervisor/supervisor_main.cpp)
 target_link_libraries(dichflow-tfrog-supervisor PRIVATE tfrog_client)
-target_include_directories(dichflow-tfrog-supervisor PRIVATE tfrog_client/src)
+target_include_directories(dichflow-tfrog-supervisor PRIVATE lib/src)
 target_compile_options(dichflow-tfrog-supervisor PRIVATE ${DICHFLOW_WARNINGS})
 set_target_properties(dichflow-tfrog-supervisor PROPERTIES RUNTIME_OUTPUT_DIRECTORY "${CMAKE_BINARY_DIR}/plugins")
 add_dependencies(dichflow_plugin_tfrog dichflow-tfrog-supervisor)

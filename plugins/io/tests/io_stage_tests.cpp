@@ -15,7 +15,7 @@
 #include "dichflow/msgs/robot.hpp"
 #include "dichflow/testing.hpp"
 #include "io/test_pattern.hpp"
-#include "io_util.hpp"
+#include "io/io_util.hpp"
 
 namespace fs = std::filesystem;
 using dichflow::msgs::Image;

@@ -11,7 +11,7 @@
 #include <chrono>
 #include <future>
 
-#include "../record_core/src/format.hpp"  // to craft chunk headers with valid CRCs
+#include "../lib/src/format.hpp"  // to craft chunk headers with valid CRCs
 #include "dichflow/record/record.hpp"
 #include "test_util.hpp"
 

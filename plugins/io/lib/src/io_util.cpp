@@ -1,4 +1,4 @@
-#include "io_util.hpp"
+#include "io/io_util.hpp"
 
 #include <glob.h>
 #include <sys/stat.h>

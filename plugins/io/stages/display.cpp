@@ -15,7 +15,7 @@
 #include <dichflow/log.hpp>
 #include <dichflow/msgs/image.hpp>
 
-#include "io_util.hpp"
+#include "io/io_util.hpp"
 #include "stages.hpp"
 
 namespace dichflow::io {

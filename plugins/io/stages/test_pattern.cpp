@@ -14,7 +14,7 @@ namespace {
 class TestPattern : public Stage {
  public:
   static StageSpec spec() {
-    StageSpec s("io.test_pattern", "Synthetic images whose pixels are a function of the frame number (see plugins/io/include/io/test_pattern.hpp)");
+    StageSpec s("io.test_pattern", "Synthetic images whose pixels are a function of the frame number (see plugins/io/lib/include/io/test_pattern.hpp)");
     s.source().output<msgs::Image>("image", "8-bit images; frame number 0, 1, 2, ...; stamp = frame * period (or frame / 30 when period is 0)");
     s.param<std::int64_t>("count", 10, "frames to emit; 0 = until the graph stops").min(0);
     s.param<std::int64_t>("width", 64, "image width").range(1, 16384).unit("px");

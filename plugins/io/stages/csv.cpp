@@ -10,7 +10,7 @@
 #include <dichflow/log.hpp>
 #include <dichflow/message.hpp>
 
-#include "io_util.hpp"
+#include "io/io_util.hpp"
 #include "stages.hpp"
 
 namespace fs = std::filesystem;
