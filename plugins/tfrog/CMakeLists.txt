@@ -2,6 +2,8 @@
 # nor testing needs YP-Spur installed; the tests use a stand-in libypspur.so built below.
 add_library(tfrog_client STATIC
   lib/src/client.cpp
+  lib/src/client_commands.cpp
+  lib/src/client_threads.cpp
   lib/src/supervisor_link.cpp
   lib/src/ypspur_api.cpp)
 target_include_directories(tfrog_client PUBLIC
