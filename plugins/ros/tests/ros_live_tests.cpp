@@ -444,7 +444,9 @@ TEST(RosBags, ARosbagRecordBagImportsWithTheSameFrames) {
     EXPECT_EQ(r.row(i).frame_number, static_cast<std::int64_t>(i));
     EXPECT_EQ(cv::norm(r.frame(i), rostest::scene_frame(static_cast<int>(i)), cv::NORM_INF), 0) << "frame " << i;
     EXPECT_NEAR(r.row(i).v, 0.25, 1e-12) << "frame " << i;
-    if (i > 0) EXPECT_GT(r.row(i).timestamp, r.row(i - 1).timestamp);
+    if (i > 0) {
+      EXPECT_GT(r.row(i).timestamp, r.row(i - 1).timestamp);
+    }
   }
   // Commands are those in force when each image was recorded: the turn starts at about frame 30.
   EXPECT_EQ(r.row(10).omega, 0.0);

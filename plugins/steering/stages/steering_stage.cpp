@@ -159,7 +159,7 @@ class SteeringStage : public dichflow::Stage {
         throw std::runtime_error("teach_count changed from " + std::to_string(count_) + " to " +
                                  std::to_string(e->teach_count) + " during the run");
       const bool lost = e->lost || e->confidence < min_confidence_;
-      st::Estimate est{now, static_cast<long>(e->teach_index), e->shift_px, lost};
+      st::Estimate est{now, static_cast<long>(e->teach_index), e->shift_px, lost, std::nullopt};
       if (e->has_teach_command()) est.teach_command = st::Twist{e->teach_v, e->teach_omega};
       d = steering_->update(est);
     } else if (steering_) {

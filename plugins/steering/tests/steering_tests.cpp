@@ -8,7 +8,7 @@
 using namespace dichflow::steering;
 
 namespace {
-Estimate est(double t, long idx, double h, bool lost = false) { return Estimate{t, idx, h, lost}; }
+Estimate est(double t, long idx, double h, bool lost = false) { return Estimate{t, idx, h, lost, std::nullopt}; }
 }  // namespace
 
 TEST(WheelSpeeds, ForwardAndInverse) {
