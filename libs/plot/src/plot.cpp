@@ -390,11 +390,22 @@ void draw_map(Canvas& canvas, const MapPlot& plot, Figure& fig) {
   }
 }
 
+// Path and line plots: a white figure of at least the margins' size, and the plot area inside the margins.
+constexpr int kLeft = 80, kRight = 24, kBottom = 56;
+int top_margin(const std::string& title) { return title.empty() ? 16 : 40; }
+cv::Size begin_figure(Canvas& canvas, int width, int height, const std::string& title) {
+  const cv::Size size(std::max(width, kLeft + kRight + 20), std::max(height, top_margin(title) + kBottom + 20));
+  canvas.begin(size);
+  return size;
+}
+cv::Rect plot_area(cv::Size size, const std::string& title) {
+  return {kLeft, top_margin(title), size.width - kLeft - kRight, size.height - top_margin(title) - kBottom};
+}
+
 void draw_path(Canvas& canvas, const PathPlot& plot, Figure& fig) {
   const Style& style = plot.style;
-  const int left = 80, right = 24, top = plot.title.empty() ? 16 : 40, bottom = 56;
-  const cv::Size size(std::max(plot.width, left + right + 20), std::max(plot.height, top + bottom + 20));
-  canvas.begin(size);
+  const cv::Size size = begin_figure(canvas, plot.width, plot.height, plot.title);
+  const cv::Rect area = plot_area(size, plot.title);
   Range xr, yr;
   for (const Polyline* line : {&plot.teach, &plot.repeat}) {
     for (const auto& p : *line) {
@@ -408,7 +419,7 @@ void draw_path(Canvas& canvas, const PathPlot& plot, Figure& fig) {
   const double pad = 0.05 * std::max(xr.hi - xr.lo, yr.hi - yr.lo);
   xr.lo -= pad; xr.hi += pad; yr.lo -= pad; yr.hi += pad;
   Axes& ax = fig.main;
-  ax.area = cv::Rect(left, top, size.width - left - right, size.height - top - bottom);
+  ax.area = area;
   // Equal scale: metres per pixel the same on both axes; the shorter range grows around its centre.
   const double mpp = std::max((xr.hi - xr.lo) / (ax.area.width - 1), (yr.hi - yr.lo) / (ax.area.height - 1));
   const double cx = (xr.lo + xr.hi) / 2, cy = (yr.lo + yr.hi) / 2;
@@ -455,9 +466,8 @@ void draw_path(Canvas& canvas, const PathPlot& plot, Figure& fig) {
 
 void draw_lines(Canvas& canvas, const LinePlot& plot, Figure& fig) {
   const Style& style = plot.style;
-  const int left = 80, right = 24, top = plot.title.empty() ? 16 : 40, bottom = 56;
-  const cv::Size size(std::max(plot.width, left + right + 20), std::max(plot.height, top + bottom + 20));
-  canvas.begin(size);
+  const cv::Size size = begin_figure(canvas, plot.width, plot.height, plot.title);
+  const cv::Rect area = plot_area(size, plot.title);
   Range xr, yr;
   for (const auto& s : plot.series) {
     for (const auto& p : s.points) {
@@ -471,7 +481,7 @@ void draw_lines(Canvas& canvas, const LinePlot& plot, Figure& fig) {
   const double ypad = 0.05 * (yr.hi - yr.lo);
   const double xpad = 0.03 * (xr.hi - xr.lo);  // markers at the ends stay whole
   Axes& ax = fig.main;
-  ax.area = cv::Rect(left, top, size.width - left - right, size.height - top - bottom);
+  ax.area = area;
   ax.x_min = std::isfinite(plot.x_min) ? plot.x_min : xr.lo - xpad;
   ax.x_max = std::isfinite(plot.x_max) ? plot.x_max : xr.hi + xpad;
   std::vector<double> category_ticks;
