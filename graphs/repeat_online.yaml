@@ -11,6 +11,7 @@ variables:
   teach: ${cwd}/records/teach        # teach record (graphs/teach.yaml)
   record: ${cwd}/records/repeat      # this run, recorded
   overwrite: false
+  storage: raw                   # frames as raw (0.92 MB per 640x480 colour frame: 553 MB for 20 s at 30 fps) or zstd (x1.1-1.5 smaller, more CPU; docs/record-format.md)
   output: ${cwd}/out/repeat-online   # maps and estimates of this run
   camera: "0"
   width: 640
@@ -46,7 +47,7 @@ stages:
     params: {robot: robot, rate: 30}
   recorder:
     type: record.writer
-    params: {path: "${record}", overwrite: "${overwrite}", camera: "${camera}", fps: "${fps}"}
+    params: {path: "${record}", overwrite: "${overwrite}", camera: "${camera}", fps: "${fps}", storage: "${storage}"}
   report:
     type: dich.report
     params: {memory: teach_memory, output: "${output}", title: repeat-online}

@@ -2,6 +2,8 @@
 # cmd_topic; dichflow records the camera images, the commands in force and the odometry as a teach record. Frames
 # are kept only while the robot moves. When the run ends (Ctrl-C, or end_after seconds without images), the
 # teach difference images are left beside the record, so the repeat starts at once.
+# Size: raw frames are 0.92 MB each at 640x480 colour, 27.6 MB/s at 30 fps (a 20 s drive: 553 MB); add
+# --set storage=zstd to store them compressed (docs/record-format.md has its cost).
 #
 #   export ROS_MASTER_URI=http://ROBOT:11311        # the robot's roscore (docs/ros.md)
 #   build/bin/dichflow run graphs/ros/teach.yaml --set record=records/route1
@@ -12,6 +14,7 @@ description: ROS image topic + commands on cmd_topic + odometry -> teach record
 variables:
   record: ../../records/teach      # output teach record (refused if it exists, unless overwrite=true)
   overwrite: false
+  storage: raw                   # frames as raw (0.92 MB per 640x480 colour frame: 553 MB for 20 s at 30 fps) or zstd (x1.1-1.5 smaller, more CPU; docs/record-format.md)
   image_topic: /camera/image_raw
   transport: raw                   # or compressed (image_topic/compressed)
   cmd_topic: /cmd_vel              # where the teleop publishes (recorded, not driven from here)
@@ -31,7 +34,7 @@ stages:
     params: {topic: "${odom_topic}"}
   recorder:
     type: record.writer
-    params: {path: "${record}", overwrite: "${overwrite}", only_while_moving: true, camera: "${image_topic}", fps: "${fps}"}
+    params: {path: "${record}", overwrite: "${overwrite}", only_while_moving: true, camera: "${image_topic}", fps: "${fps}", storage: "${storage}"}
   teach_cache:
     type: dich.teach_cache
     params: {record: "${record}"}

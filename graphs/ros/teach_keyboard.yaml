@@ -8,6 +8,7 @@ description: keyboard -> cmd_topic; ROS image topic + commands + odometry -> tea
 variables:
   record: ../../records/teach
   overwrite: false
+  storage: raw                   # frames as raw (0.92 MB per 640x480 colour frame: 553 MB for 20 s at 30 fps) or zstd (x1.1-1.5 smaller, more CPU; docs/record-format.md)
   image_topic: /camera/image_raw
   transport: raw
   cmd_topic: /cmd_vel
@@ -32,7 +33,7 @@ stages:
     params: {topic: "${odom_topic}"}
   recorder:
     type: record.writer
-    params: {path: "${record}", overwrite: "${overwrite}", only_while_moving: true, camera: "${image_topic}", fps: "${fps}"}
+    params: {path: "${record}", overwrite: "${overwrite}", only_while_moving: true, camera: "${image_topic}", fps: "${fps}", storage: "${storage}"}
   teach_cache:
     type: dich.teach_cache
     params: {record: "${record}"}

@@ -29,6 +29,7 @@ variables:
   w: 0                  # occlusion band width, fraction of the image width (static noise)
   fps: 30
   overwrite: true
+  storage: raw  # frames as raw (0.92 MB per 640x480 colour frame: 553 MB for 20 s at 30 fps) or zstd (x1.1-1.5 smaller, more CPU; docs/record-format.md)
 settings:
   max_frames_in_flight: 8
 stages:
@@ -38,7 +39,7 @@ stages:
   teach_record:
     type: record.writer
     params: {path: "${output}/teach", fps: "${fps}", camera: "derived teach", overwrite: "${overwrite}",
-             metadata: "source=${source};base_step=${base_step};crop=${crop};downscale=${downscale}"}
+             metadata: "source=${source};base_step=${base_step};crop=${crop};downscale=${downscale}", storage: "${storage}"}
   repeat:
     type: extremis.derive
     params: {source: "${source}", role: repeat, base_step: "${base_step}", crop: "${crop}", downscale: "${downscale}",
@@ -56,7 +57,7 @@ stages:
   repeat_record:
     type: record.writer
     params: {path: "${output}/repeat", fps: "${fps}", camera: "derived repeat", overwrite: "${overwrite}",
-             metadata: "source=${source};speed=${speed};start=${start};shift=${shift};weave_amplitude=${weave_amplitude};weave_period=${weave_period};noise=${noise};gain=${gain};offset=${offset};c=${c};w=${w}"}
+             metadata: "source=${source};speed=${speed};start=${start};shift=${shift};weave_amplitude=${weave_amplitude};weave_period=${weave_period};noise=${noise};gain=${gain};offset=${offset};c=${c};w=${w}", storage: "${storage}"}
 connections:
   - teach.image -> teach_record.image
   - repeat.image -> brightness.image

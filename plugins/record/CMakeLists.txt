@@ -51,7 +51,7 @@ endif()
 
 if(DICHFLOW_BUILD_BENCHMARKS)
   add_executable(record_decode_bench bench/record_decode_bench.cpp)
-  target_link_libraries(record_decode_bench PRIVATE record_core opencv_imgcodecs opencv_imgproc)
+  target_link_libraries(record_decode_bench PRIVATE record_core opencv_imgcodecs opencv_imgproc opencv_videoio)
   target_compile_options(record_decode_bench PRIVATE ${DICHFLOW_WARNINGS})
   target_compile_definitions(record_decode_bench PRIVATE DICHFLOW_SHARED_DATA_DIR="${DICHFLOW_SHARED_DATA_DIR}")
 endif()
@@ -67,7 +67,7 @@ dichflow_add_plugin(record SOURCES stages/record_stages.cpp LIBS record_core rec
 if(DICHFLOW_BUILD_TESTS)
   dichflow_add_gtest(record_stage_tests
     SOURCES tests/record_stage_tests.cpp
-    LIBS record_core record_messages dichflow_testing dichflow::msgs opencv_imgcodecs opencv_videoio
+    LIBS record_core record_messages dichflow_testing dichflow::msgs yaml-cpp opencv_imgcodecs opencv_videoio
     LABELS record engine
     TIMEOUT 300)
   add_dependencies(record_stage_tests dichflow_plugin_record dichflow)

@@ -216,7 +216,8 @@ class Writer : public dichflow::Stage {
     s.param<std::string>("camera", "", "free text naming the camera, stored in record.yaml");
     s.param<double>("fps", 0.0, "nominal frame rate stored in record.yaml; 0 = unknown").min(0).unit("1/s");
     s.param<bool>("sync_each_frame", false, "fdatasync both files after every frame (survives power loss, costs a disk flush per frame)");
-    s.param<std::string>("storage", "raw", "frame storage: raw (fast to read) or zstd (smaller, ~1 ms/frame to decode)").choices({"raw", "zstd"});
+    s.param<std::string>("storage", "raw", "frame storage: raw (0.92 MB per 640x480 colour frame: 553 MB for 20 s at 30 fps; fast to read) or zstd "
+                                         "(x1.1-2.4 smaller, ~1 ms more CPU per frame written and read; docs/record-format.md)").choices({"raw", "zstd"});
     s.param<std::int64_t>("compression_level", 1, "zstd level (storage zstd only)").range(-7, 19);
     s.param<std::string>("metadata", "", "extra key=value pairs for record.yaml's parameters, separated by ';' (e.g. \"tau=5;route=corridor\")");
     return s;

@@ -12,10 +12,12 @@
 #include <fstream>
 #include <random>
 #include <set>
+#include <sstream>
 #include <thread>
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/videoio.hpp>
+#include <yaml-cpp/yaml.h>
 
 #include "dichflow/msgs/image.hpp"
 #include "dichflow/msgs/robot.hpp"
@@ -378,5 +380,40 @@ TEST(RecordTools, ImporterRefusesAnExistingRecord) {
 }
 
 #endif
+
+}  // namespace
+
+namespace {
+
+// Issue 14: raw records are large (0.92 MB a 640x480 colour frame), so every shipped graph that records offers
+// the zstd storage as a variable, says the size where it is declared, and passes it to each record.writer.
+TEST(RecordGraphs, EveryGraphThatRecordsOffersZstdStorageAndSaysTheSize) {
+  int graphs = 0;
+  for (const auto& entry : fs::recursive_directory_iterator(fs::path(DICHFLOW_SOURCE_DIR) / "graphs")) {
+    if (entry.path().extension() != ".yaml") continue;
+    std::ifstream in(entry.path());
+    std::stringstream text;
+    text << in.rdbuf();
+    if (text.str().find("type: record.writer") == std::string::npos) continue;
+    ++graphs;
+    SCOPED_TRACE(entry.path().string());
+    const YAML::Node root = YAML::LoadFile(entry.path().string());
+    ASSERT_TRUE(root["variables"]["storage"]) << "no `storage` variable";
+    EXPECT_EQ(root["variables"]["storage"].as<std::string>(), "raw");
+    std::string declaration;
+    for (std::string line; std::getline(text, line);)
+      if (line.rfind("  storage:", 0) == 0) declaration = line;
+    EXPECT_NE(declaration.find("0.92 MB per 640x480 colour frame"), std::string::npos) << declaration;
+    EXPECT_NE(declaration.find("zstd"), std::string::npos) << declaration;
+    int writers = 0;
+    for (const auto& stage : root["stages"]) {
+      if (stage.second["type"].as<std::string>() != "record.writer") continue;
+      ++writers;
+      EXPECT_EQ(stage.second["params"]["storage"].as<std::string>(""), "${storage}") << stage.first.as<std::string>();
+    }
+    EXPECT_GT(writers, 0);
+  }
+  EXPECT_GE(graphs, 10) << "teach, repeat_online, sim, ros and tools graphs record";
+}
 
 }  // namespace
