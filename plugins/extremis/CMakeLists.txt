@@ -36,7 +36,7 @@ endif()
 if(DICHFLOW_BUILD_TESTS AND "record" MATCHES "^(${DICHFLOW_PLUGIN_FILTER})$")
   dichflow_add_gtest(extremis_derive_tests
     SOURCES tests/derive_graph_test.cpp
-    LIBS dichflow_testing record_core opencv_imgproc opencv_videoio
+    LIBS dichflow_testing record_core dichflow_csv opencv_imgproc opencv_videoio
     LABELS accuracy extremis engine
     TIMEOUT 300)
   add_dependencies(extremis_derive_tests dichflow_plugin_extremis dichflow_plugin_record dichflow_plugin_dich)

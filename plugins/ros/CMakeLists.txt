@@ -90,7 +90,7 @@ if(DICHFLOW_BUILD_TESTS)
   # process starts its own roscore (2 s idle, 9 s on a loaded 2-core machine) and makes the teach record the
   # repeat cases share, so one process for all of them is what keeps this suite cheap.
   add_executable(ros_live_tests tests/ros_live_tests.cpp "${PROJECT_SOURCE_DIR}/tests/support/test_environment.cpp")
-  target_link_libraries(ros_live_tests PRIVATE ros_test_support opencv_imgcodecs GTest::gtest GTest::gtest_main Threads::Threads)
+  target_link_libraries(ros_live_tests PRIVATE ros_test_support dichflow_csv opencv_imgcodecs GTest::gtest GTest::gtest_main Threads::Threads)
   target_compile_options(ros_live_tests PRIVATE ${DICHFLOW_WARNINGS})
   target_compile_definitions(ros_live_tests PRIVATE DICHFLOW_SOURCE_DIR="${PROJECT_SOURCE_DIR}" DICHFLOW_BINARY_DIR="${PROJECT_BINARY_DIR}"
     DICHFLOW_TEST_CACHE_DIR="${PROJECT_BINARY_DIR}/test-plugin-cache" DICHFLOW_SHARED_DATA_DIR="${DICHFLOW_SHARED_DATA_DIR}")

@@ -12,6 +12,7 @@
 #include <set>
 #include <sstream>
 
+#include "dichflow/csv.hpp"
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
@@ -36,17 +37,24 @@ struct TruthRow {
   double speed;
 };
 
+// A CSV file's records, header first, read as the plugins read them (dichflow/csv.hpp).
+std::vector<std::vector<std::string>> csv_records(const fs::path& file) {
+  auto reader = dichflow::csv::Reader::open(file.string());
+  std::vector<std::vector<std::string>> records;
+  for (std::vector<std::string> f; reader.next(f);) records.push_back(f);
+  EXPECT_FALSE(records.empty()) << file;
+  return records;
+}
+
 std::vector<TruthRow> read_truth(const std::string& file) {
-  std::ifstream in(file);
-  std::string line;
-  std::getline(in, line);
-  EXPECT_EQ(line.rfind("teach_frame,repeat_frame,shift_px,image_width", 0), 0u) << line;
+  const auto records = csv_records(file);
+  if (records.empty()) return {};
+  EXPECT_EQ(dichflow::csv::join(records[0]).rfind("teach_frame,repeat_frame,shift_px,image_width", 0), 0u) << dichflow::csv::join(records[0]);
   std::vector<TruthRow> rows;
-  while (std::getline(in, line)) {
-    std::replace(line.begin(), line.end(), ',', ' ');
-    std::istringstream ls(line);
-    TruthRow r{};
-    if (ls >> r.teach_frame >> r.repeat_frame >> r.shift_px >> r.image_width >> r.source_frame >> r.speed) rows.push_back(r);
+  for (std::size_t i = 1; i < records.size(); ++i) {
+    const auto& f = records[i];
+    if (f.size() < 6) continue;
+    rows.push_back({std::stod(f[0]), std::stol(f[1]), std::stoi(f[2]), std::stoi(f[3]), std::stol(f[4]), std::stod(f[5])});
   }
   return rows;
 }
@@ -194,16 +202,11 @@ TEST_F(DeriveDashcam, DichSeesTheShiftWithTheTruthsSign) {
                          {"ground_truth", (pair / "gt.csv").string()}, {"output", (pair / "dich").string()}, {"report.plots", "false"}});
     ASSERT_TRUE(r.ok()) << r.error;
     // Mean estimated shift over the localized images, from estimates.csv (J px) -> camera px.
-    std::ifstream in(pair / "dich" / "estimates.csv");
-    std::string line;
-    std::getline(in, line);
+    const auto estimates = csv_records(pair / "dich" / "estimates.csv");
     double sum = 0;
     int n = 0;
-    while (std::getline(in, line)) {
-      std::vector<std::string> f;
-      std::stringstream ss(line);
-      std::string x;
-      while (std::getline(ss, x, ',')) f.push_back(x);
+    for (std::size_t i = 1; i < estimates.size(); ++i) {
+      const auto& f = estimates[i];
       if (f.size() >= 15 && f[14] == "1") {
         sum += std::stod(f[13]) * 360.0 / 256.0;
         ++n;
@@ -216,16 +219,13 @@ TEST_F(DeriveDashcam, DichSeesTheShiftWithTheTruthsSign) {
 }
 
 std::vector<std::vector<double>> evaluation_columns(const fs::path& file) {
-  std::ifstream in(file);
-  std::string line;
-  std::getline(in, line);
-  EXPECT_NE(line.find("pairing_error_frames,shift_error_camera_px"), std::string::npos) << line;
+  const auto records = csv_records(file);
+  if (records.empty()) return {};
+  EXPECT_NE(dichflow::csv::join(records[0]).find("pairing_error_frames,shift_error_camera_px"), std::string::npos);
   std::vector<std::vector<double>> rows;
-  while (std::getline(in, line)) {
+  for (std::size_t i = 1; i < records.size(); ++i) {
     std::vector<double> r;
-    std::stringstream ss(line);
-    std::string x;
-    while (std::getline(ss, x, ',')) r.push_back(x.empty() ? NAN : std::stod(x));
+    for (const auto& x : records[i]) r.push_back(x.empty() ? NAN : std::stod(x));
     rows.push_back(r);
   }
   return rows;
@@ -238,17 +238,12 @@ TEST_F(DeriveDashcam, ReportErrorsAreInTeachCameraFramesAndCameraPixels) {
   const fs::path pair = tmp.path() / "pair";
   ASSERT_TRUE(derive(pair, {{"shift", "6"}, {"speed", "0.5"}}).ok());
   {
-    std::ifstream in(pair / "gt.csv");
+    const auto truth = csv_records(pair / "gt.csv");
     std::ofstream moved(pair / "gt-moved.csv");
-    std::string line;
-    std::getline(in, line);
-    moved << line << "\n";
-    while (std::getline(in, line)) {
-      std::replace(line.begin(), line.end(), ',', ' ');
-      std::istringstream ls(line);
-      double teach_frame, repeat_frame, shift, width;
-      ls >> teach_frame >> repeat_frame >> shift >> width;
-      moved << teach_frame + 10 << "," << repeat_frame << "," << shift + 7 << "," << width << ",0,0\n";
+    moved << dichflow::csv::join(truth.at(0)) << "\n";
+    for (std::size_t i = 1; i < truth.size(); ++i) {
+      const auto& f = truth[i];
+      moved << std::stod(f.at(0)) + 10 << "," << f.at(1) << "," << std::stod(f.at(2)) + 7 << "," << f.at(3) << ",0,0\n";
     }
   }
   for (const char* gt : {"gt.csv", "gt-moved.csv"}) {

@@ -20,6 +20,7 @@
 
 #include <dichflow/record/record.hpp>
 
+#include "dichflow/csv.hpp"
 #include "ros_test_support.hpp"
 
 namespace fs = std::filesystem;
@@ -522,16 +523,9 @@ TEST(RosBags, ABagRepeatsOfflineWithTheSameFiguresAsTheSameFramesFromImages) {
   // Columns that are figures (pairing, shift, confidence, status): the stamps differ by design (the bag's are
   // the publisher's clock, the images' index / fps), and so do the columns derived from them.
   auto table = [](const fs::path& csv) {
-    std::ifstream f(csv);
+    auto reader = dichflow::csv::Reader::open(csv.string());
     std::vector<std::vector<std::string>> rows;
-    std::string line;
-    while (std::getline(f, line)) {
-      std::vector<std::string> cells;
-      std::stringstream ss(line);
-      std::string c;
-      while (std::getline(ss, c, ',')) cells.push_back(c);
-      rows.push_back(cells);
-    }
+    for (std::vector<std::string> cells; reader.next(cells);) rows.push_back(cells);
     return rows;
   };
   const auto ta = table(a / "estimates.csv"), tb = table(b / "estimates.csv");
