@@ -11,7 +11,7 @@ variables:
   teach: ${cwd}/records/teach        # teach record (graphs/teach.yaml)
   record: ${cwd}/records/repeat      # this run, recorded
   overwrite: false
-  storage: raw                   # frames as raw (0.92 MB per 640x480 colour frame: 553 MB for 20 s at 30 fps) or zstd (x1.1-1.5 smaller, more CPU; docs/record-format.md)
+  storage: raw                   # frames as raw (0.92 MB per 640x480 colour frame: 553 MB for 20 s at 30 fps) or zstd (x1.1-2.4 smaller for ~1 ms more CPU a frame; docs/record-format.md)
   output: ${cwd}/out/repeat-online   # maps and estimates of this run
   camera: "0"
   width: 640

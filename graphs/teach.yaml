@@ -2,8 +2,8 @@
 # are kept only while the robot moves; each carries the command in force and the odometry. When the run ends,
 # dich.teach_cache leaves the record's difference images in the user cache folder, so the repeat starts at once.
 # Size: raw frames are 0.92 MB each at 640x480 colour, 27.6 MB/s at 30 fps (a 20 s drive: 553 MB); add
-# --set storage=zstd to store them compressed (smaller by x1.1-1.5 on camera images, for more CPU per frame:
-# the figures are in docs/record-format.md).
+# --set storage=zstd to store them compressed (x1.1-2.4 smaller depending on the camera's noise, for ~1 ms more
+# CPU per frame written and read: the figures are in docs/record-format.md).
 #
 #   ypspur-coordinator -p ROBOT.param &            # see plugins/tfrog/README.md
 #   build/bin/dichflow run graphs/teach.yaml --set record=records/corridor-teach
@@ -13,7 +13,7 @@ description: camera + keyboard -> T-Frog drive; camera + commands + odometry -> 
 variables:
   record: ${cwd}/records/teach       # output teach record (refused if it exists, unless overwrite=true)
   overwrite: false
-  storage: raw                   # frames as raw (0.92 MB per 640x480 colour frame: 553 MB for 20 s at 30 fps) or zstd (x1.1-1.5 smaller, more CPU; docs/record-format.md)
+  storage: raw                   # frames as raw (0.92 MB per 640x480 colour frame: 553 MB for 20 s at 30 fps) or zstd (x1.1-2.4 smaller for ~1 ms more CPU a frame; docs/record-format.md)
   camera: "0"                    # /dev/video0 (or a path)
   width: 640
   height: 480

@@ -60,7 +60,7 @@ endif()
 
 # The offline repeat graph end to end on small simulated records with known ground truth.
 if("sim" MATCHES "^(${DICHFLOW_PLUGIN_FILTER})$" AND "dich" MATCHES "^(${DICHFLOW_PLUGIN_FILTER})$")
-  dichflow_add_gtest(offline_repeat_tests SOURCES offline/offline_repeat_test.cpp LIBS dichflow_core yaml-cpp LABELS dich TIMEOUT 600 RUN_SERIAL)
+  dichflow_add_gtest(offline_repeat_tests SOURCES offline/offline_repeat_test.cpp LIBS dichflow_core dichflow_csv yaml-cpp LABELS dich TIMEOUT 600 RUN_SERIAL)
   add_dependencies(offline_repeat_tests dichflow_plugin_sim dichflow_plugin_dich dichflow_plugin_record dichflow_plugin_io)
 endif()
 add_subdirectory(sim_navigation)

@@ -14,7 +14,7 @@ description: ROS image topic + commands on cmd_topic + odometry -> teach record
 variables:
   record: ../../records/teach      # output teach record (refused if it exists, unless overwrite=true)
   overwrite: false
-  storage: raw                   # frames as raw (0.92 MB per 640x480 colour frame: 553 MB for 20 s at 30 fps) or zstd (x1.1-1.5 smaller, more CPU; docs/record-format.md)
+  storage: raw                   # frames as raw (0.92 MB per 640x480 colour frame: 553 MB for 20 s at 30 fps) or zstd (x1.1-2.4 smaller for ~1 ms more CPU a frame; docs/record-format.md)
   image_topic: /camera/image_raw
   transport: raw                   # or compressed (image_topic/compressed)
   cmd_topic: /cmd_vel              # where the teleop publishes (recorded, not driven from here)

@@ -8,7 +8,7 @@ description: keyboard -> cmd_topic; ROS image topic + commands + odometry -> tea
 variables:
   record: ../../records/teach
   overwrite: false
-  storage: raw                   # frames as raw (0.92 MB per 640x480 colour frame: 553 MB for 20 s at 30 fps) or zstd (x1.1-1.5 smaller, more CPU; docs/record-format.md)
+  storage: raw                   # frames as raw (0.92 MB per 640x480 colour frame: 553 MB for 20 s at 30 fps) or zstd (x1.1-2.4 smaller for ~1 ms more CPU a frame; docs/record-format.md)
   image_topic: /camera/image_raw
   transport: raw
   cmd_topic: /cmd_vel

@@ -14,7 +14,7 @@ variables:
   seed: 1
   record: ${cwd}/out/sim/teach   # the teach record directory (relative paths given with --set: to the current directory)
   overwrite: false              # refuse to replace an existing record unless told
-  storage: raw                   # frames as raw (0.92 MB per 640x480 colour frame: 553 MB for 20 s at 30 fps) or zstd (x1.1-1.5 smaller, more CPU; docs/record-format.md)
+  storage: raw                   # frames as raw (0.92 MB per 640x480 colour frame: 553 MB for 20 s at 30 fps) or zstd (x1.1-2.4 smaller for ~1 ms more CPU a frame; docs/record-format.md)
   frames: 3000                  # safety cap (100 s); the route ends the run first
   camera_width: 640
   camera_height: 480

@@ -29,7 +29,7 @@ variables:
   w: 0                  # occlusion band width, fraction of the image width (static noise)
   fps: 30
   overwrite: true
-  storage: raw  # frames as raw (0.92 MB per 640x480 colour frame: 553 MB for 20 s at 30 fps) or zstd (x1.1-1.5 smaller, more CPU; docs/record-format.md)
+  storage: raw  # frames as raw (0.92 MB per 640x480 colour frame: 553 MB for 20 s at 30 fps) or zstd (x1.1-2.4 smaller for ~1 ms more CPU a frame; docs/record-format.md)
 settings:
   max_frames_in_flight: 8
 stages:

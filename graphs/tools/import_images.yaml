@@ -11,7 +11,7 @@ variables:
   fps: 30              # frame rate the stamps assume, also stored in record.yaml
   camera: imported images
   overwrite: false
-  storage: raw  # frames as raw (0.92 MB per 640x480 colour frame: 553 MB for 20 s at 30 fps) or zstd (x1.1-1.5 smaller, more CPU; docs/record-format.md)
+  storage: raw  # frames as raw (0.92 MB per 640x480 colour frame: 553 MB for 20 s at 30 fps) or zstd (x1.1-2.4 smaller for ~1 ms more CPU a frame; docs/record-format.md)
 stages:
   images:
     type: io.images

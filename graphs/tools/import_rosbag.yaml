@@ -16,7 +16,7 @@ variables:
   only_while_moving: false         # true: keep only the frames recorded while commanded to move (as a teach run does)
   fps: 30                          # nominal rate stored in record.yaml
   overwrite: false
-  storage: raw  # frames as raw (0.92 MB per 640x480 colour frame: 553 MB for 20 s at 30 fps) or zstd (x1.1-1.5 smaller, more CPU; docs/record-format.md)
+  storage: raw  # frames as raw (0.92 MB per 640x480 colour frame: 553 MB for 20 s at 30 fps) or zstd (x1.1-2.4 smaller for ~1 ms more CPU a frame; docs/record-format.md)
 stages:
   bag:
     type: ros.bag_reader

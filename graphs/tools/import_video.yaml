@@ -10,7 +10,7 @@ variables:
   fps: 0               # nominal rate stored in record.yaml; 0 = unknown (stamps come from the video either way)
   camera: imported video
   overwrite: false
-  storage: raw  # frames as raw (0.92 MB per 640x480 colour frame: 553 MB for 20 s at 30 fps) or zstd (x1.1-1.5 smaller, more CPU; docs/record-format.md)
+  storage: raw  # frames as raw (0.92 MB per 640x480 colour frame: 553 MB for 20 s at 30 fps) or zstd (x1.1-2.4 smaller for ~1 ms more CPU a frame; docs/record-format.md)
 stages:
   video:                 # record.reader decodes a video as the offline repeat and the teach memory read it (video.hpp),
     type: record.reader  # so an imported record holds the very frames those see when given the video itself

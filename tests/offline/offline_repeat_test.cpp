@@ -11,6 +11,7 @@
 #include <iterator>
 #include <sstream>
 
+#include "dichflow/csv.hpp"
 #include "dichflow/engine.hpp"
 
 namespace fs = std::filesystem;
@@ -28,17 +29,13 @@ struct PathRow {
   double x, y;
 };
 
-// The rows of a CSV file after its header line, split at commas (the files here never quote).
+// The records of a CSV file after its header, read as the plugins read them (dichflow/csv.hpp).
 std::vector<std::vector<std::string>> csv_rows(const fs::path& csv) {
-  std::ifstream in(csv);
-  std::string line;
-  std::getline(in, line);
+  auto reader = dichflow::csv::Reader::open(csv.string());
   std::vector<std::vector<std::string>> rows;
-  while (std::getline(in, line)) {
-    std::stringstream ss(line);
-    rows.emplace_back();
-    for (std::string field; std::getline(ss, field, ',');) rows.back().push_back(field);
-  }
+  std::vector<std::string> fields;
+  if (!reader.next(fields)) return rows;  // the header
+  while (reader.next(fields)) rows.push_back(fields);
   return rows;
 }
 

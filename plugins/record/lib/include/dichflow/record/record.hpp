@@ -41,8 +41,9 @@ private:
   ErrorKind kind_;
 };
 
-// The default is raw: camera pixels compress poorly with a general-purpose LZ codec (x1.1-1.5 measured) and
-// zstd decoding costs ~1 ms per 640x480 frame against ~0.03 ms for raw; see README.md "Frame storage".
+// The default is raw: camera pixels compress unevenly with a general-purpose LZ codec (x1.08 with sensor noise,
+// x1.5 on defocused images, x2.4 on smooth footage) and zstd decoding costs ~1 ms per 640x480 frame against
+// ~0.1 ms for raw; docs/record-format.md "Size" has the measurements.
 enum class FrameStorage {
   ChunksRaw,   // frames.bin, payload raw pixels ("chunks-raw")
   ChunksZstd,  // frames.bin, payload zstd-compressed raw pixels ("chunks-zstd"), for archiving
