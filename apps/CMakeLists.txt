@@ -10,7 +10,7 @@ install(TARGETS dichflow EXPORT dichflowTargets RUNTIME DESTINATION ${CMAKE_INST
 # Parameter sweeps over a graph (extremis experiments). Draws with plot_core (libs/plot).
 if(TARGET plot_core)
   add_executable(dichflow-sweep dichflow_sweep.cpp)
-  target_link_libraries(dichflow-sweep PRIVATE dichflow_core plot_core yaml-cpp CLI11::CLI11)
+  target_link_libraries(dichflow-sweep PRIVATE dichflow_core plot_core dichflow_csv yaml-cpp CLI11::CLI11)
   target_compile_options(dichflow-sweep PRIVATE ${DICHFLOW_WARNINGS})
   set_target_properties(dichflow-sweep PROPERTIES INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
   install(TARGETS dichflow-sweep RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

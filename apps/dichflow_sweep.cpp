@@ -25,6 +25,7 @@
 #include <optional>
 #include <sstream>
 
+#include "dichflow/csv.hpp"
 #include "dichflow/engine.hpp"
 #include "dichflow/log.hpp"
 #include "dichflow/plot/plot.hpp"
@@ -57,14 +58,6 @@ std::optional<double> as_number(const std::string& text) {
   } catch (const std::exception&) {
   }
   return std::nullopt;
-}
-
-// A CSV field as RFC 4180 has it (and io.csv writes): quoted when it holds a comma, a quote or a line break.
-std::string csv_field(const std::string& text) {
-  if (text.find_first_of(",\"\r\n") == std::string::npos) return text;
-  std::string out = "\"";
-  for (char c : text) out += c == '"' ? std::string("\"\"") : std::string(1, c);
-  return out + "\"";
 }
 
 std::string number_text(double v) {
@@ -178,11 +171,11 @@ int main(int argc, char** argv) {
     const fs::path table_path = fs::path(output) / "table.csv";
     {
       std::ofstream table(table_path);
-      table << csv_field(key);
-      for (auto& k : keys) table << ',' << csv_field(k);
+      table << dichflow::csv::quote(key);
+      for (auto& k : keys) table << ',' << dichflow::csv::quote(k);
       table << '\n';
       for (std::size_t i = 0; i < rows.size(); ++i) {
-        table << csv_field(values[i]);
+        table << dichflow::csv::quote(values[i]);
         for (auto& k : keys) table << ',' << (rows[i].count(k) ? number_text(rows[i].at(k)) : "");
         table << '\n';
       }
