@@ -64,3 +64,7 @@ if("sim" MATCHES "^(${DICHFLOW_PLUGIN_FILTER})$" AND "dich" MATCHES "^(${DICHFLO
   add_dependencies(offline_repeat_tests dichflow_plugin_sim dichflow_plugin_dich dichflow_plugin_record dichflow_plugin_io)
 endif()
 add_subdirectory(sim_navigation)
+
+# The one plugin layout (docs/architecture.md "Source layout"): every plugin folder and libs/ folder keeps it.
+add_test(NAME plugin_layout COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOURCE_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/layout/check_layout.cmake)
+set_tests_properties(plugin_layout PROPERTIES LABELS layout)
