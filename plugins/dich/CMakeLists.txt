@@ -1,10 +1,10 @@
 # DICH localization algorithms (thesis chapter 3 + appendix B) as a plain C++ library, independent of the
 # dichflow engine. Engine stage adapters live in stages/ and link dich_algo.
-include(algo/sources.cmake)  # dich_algo_sources, dich_algo_test_sources (shared with the arm64 cross build, cross/)
+include(lib/sources.cmake)  # dich_algo_sources, dich_algo_test_sources (shared with the arm64 cross build, cross/)
 add_library(dich_algo STATIC ${dich_algo_sources})
-target_include_directories(dich_algo PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/algo/include>
+target_include_directories(dich_algo PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/lib/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-# Image-folder teaches are read with libjpeg/libpng (algo/src/image_file.cpp), not OpenCV's imgcodecs, whose
+# Image-folder teaches are read with libjpeg/libpng (lib/src/image_file.cpp), not OpenCV's imgcodecs, whose
 # dependencies cost ~35 MB of RSS in every process that loads the dich plugin.
 find_package(JPEG REQUIRED)
 find_package(PNG REQUIRED)
@@ -61,10 +61,10 @@ if("record" MATCHES "^(${DICHFLOW_PLUGIN_FILTER})$")
   set_target_properties(dich_messages PROPERTIES EXPORT_NAME dich)
   set_target_properties(dich_algo PROPERTIES EXPORT_NAME dich_algo)
   install(TARGETS dich_algo dich_messages EXPORT dichflowDichTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
-  install(DIRECTORY algo/include/dich stages/include/dich DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} FILES_MATCHING PATTERN "*.hpp")
+  install(DIRECTORY lib/include/dich stages/include/dich DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} FILES_MATCHING PATTERN "*.hpp")
   install(EXPORT dichflowDichTargets NAMESPACE dichflow:: DESTINATION "${CMAKE_INSTALL_LIBDIR}/cmake/dichflow")
   if(DICHFLOW_BUILD_TESTS)
-    dichflow_add_gtest(dich_stage_tests SOURCES stages/tests/dich_stage_tests.cpp
+    dichflow_add_gtest(dich_stage_tests SOURCES tests/dich_stage_tests.cpp
       LIBS dich_messages dichflow_testing dichflow::msgs record_core yaml-cpp opencv_imgcodecs opencv_videoio LABELS dich TIMEOUT 300)
     add_dependencies(dich_stage_tests dichflow_plugin_dich dichflow_plugin_testing dichflow_plugin_record)
     target_include_directories(dich_stage_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/stages)  # map_columns.hpp

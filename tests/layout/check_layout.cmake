@@ -9,9 +9,8 @@ if(NOT ROOT)
   message(FATAL_ERROR "give the source directory: cmake -DROOT=DIR -P check_layout.cmake")
 endif()
 set(common CMakeLists.txt README.md lib stages tests bench tools)
-set(purpose graphs worlds standin supervisor)  # example graphs, simulator worlds, the YP-Spur stand-in, a helper program
-# Moved at the end of the localization work now changing it (docs/architecture.md "What dich becomes").
-set(pending dich)
+set(purpose graphs worlds standin supervisor cross)  # example graphs, simulator worlds, the YP-Spur stand-in, a helper program, a cross build
+set(pending)  # plugins not yet in the layout (none since dich moved, 2026-12-22)
 
 list(JOIN purpose ", " purpose_text)
 set(problems)

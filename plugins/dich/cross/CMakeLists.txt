@@ -25,13 +25,13 @@ add_library(dich_opencv INTERFACE)
 target_include_directories(dich_opencv SYSTEM INTERFACE ${DICH_OPENCV_INCLUDE_DIR})
 target_link_libraries(dich_opencv INTERFACE ${DICH_OPENCV_IMGPROC} ${DICH_OPENCV_CORE})
 
-include(../algo/sources.cmake)
+include(../lib/sources.cmake)
 list(FILTER dich_algo_sources EXCLUDE REGEX "/(evaluation|image_file)\\.cpp$")  # image_file.cpp: its JPEG/PNG reader
 list(FILTER dich_algo_test_sources EXCLUDE REGEX "/test_corridor\\.cpp$")
 
 set(warnings -Wall -Wextra -Wpedantic -Wno-unused-parameter)
 add_library(dich_algo STATIC ${dich_algo_sources})
-target_include_directories(dich_algo PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/../algo/include)
+target_include_directories(dich_algo PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/../lib/include)
 target_link_libraries(dich_algo PUBLIC dich_opencv PRIVATE TBB::tbb)
 target_compile_options(dich_algo PRIVATE ${warnings} -ffp-contract=fast)  # as in ../CMakeLists.txt
 

@@ -1,4 +1,4 @@
-// dich::tracking_metrics (plugins/dich/algo/src/evaluation.cpp), the recovery and first-localization figures of the
+// dich::tracking_metrics (plugins/dich/lib/src/evaluation.cpp), the recovery and first-localization figures of the
 // accuracy matrix (docs/accuracy.md "Metrics"): fraction, first localization, recovery episodes.
 #include <gtest/gtest.h>
 

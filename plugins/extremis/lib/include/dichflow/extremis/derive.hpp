@@ -7,7 +7,7 @@
 //                fractional when the repeat shows a source frame between two teach frames;
 //   shift        (camera pixels of the output, integer) positive = repeat content lies to the RIGHT of the
 //                teach content, i.e. the repeat window sits that many pixels LEFT of the teach window
-//                (the convention of plugins/dich/algo/include/dich/params.hpp, there in J pixels).
+//                (the convention of plugins/dich/lib/include/dich/params.hpp, there in J pixels).
 // Plain library code: no engine types; docs/accuracy.md states the conventions for the whole evaluation.
 #pragma once
 

@@ -3,23 +3,23 @@
 # instruction set are compiled only for their architecture (the portable float reference everywhere).
 set(_dich_dir "${CMAKE_CURRENT_LIST_DIR}/..")
 set(dich_algo_sources
-  ${_dich_dir}/algo/src/params.cpp
-  ${_dich_dir}/algo/src/difference_image.cpp
-  ${_dich_dir}/algo/src/aroi.cpp
-  ${_dich_dir}/algo/src/similarity.cpp
-  ${_dich_dir}/algo/src/teach_memory.cpp
-  ${_dich_dir}/algo/src/pairing.cpp
-  ${_dich_dir}/algo/src/shift.cpp
-  ${_dich_dir}/algo/src/localizer.cpp
-  ${_dich_dir}/algo/src/evaluation.cpp
-  ${_dich_dir}/algo/src/image_file.cpp
-  ${_dich_dir}/algo/src/synthetic.cpp)
+  ${_dich_dir}/lib/src/params.cpp
+  ${_dich_dir}/lib/src/difference_image.cpp
+  ${_dich_dir}/lib/src/aroi.cpp
+  ${_dich_dir}/lib/src/similarity.cpp
+  ${_dich_dir}/lib/src/teach_memory.cpp
+  ${_dich_dir}/lib/src/pairing.cpp
+  ${_dich_dir}/lib/src/shift.cpp
+  ${_dich_dir}/lib/src/localizer.cpp
+  ${_dich_dir}/lib/src/evaluation.cpp
+  ${_dich_dir}/lib/src/image_file.cpp
+  ${_dich_dir}/lib/src/synthetic.cpp)
 if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
   list(APPEND dich_algo_sources
-    ${_dich_dir}/algo/src/similarity_x86_avx2.cpp
-    ${_dich_dir}/algo/src/similarity_x86_avx512.cpp)
+    ${_dich_dir}/lib/src/similarity_x86_avx2.cpp
+    ${_dich_dir}/lib/src/similarity_x86_avx512.cpp)
 elseif(CMAKE_SYSTEM_PROCESSOR MATCHES "^(aarch64|arm64|ARM64)$")
-  list(APPEND dich_algo_sources ${_dich_dir}/algo/src/similarity_arm_neon.cpp)
+  list(APPEND dich_algo_sources ${_dich_dir}/lib/src/similarity_arm_neon.cpp)
 endif()
 set(dich_algo_test_sources
   ${_dich_dir}/tests/test_difference.cpp
