@@ -24,7 +24,7 @@ target_link_libraries(graph_loader_fuzz PRIVATE yaml-cpp TBB::tbb spdlog::spdlog
 find_package(OpenCV REQUIRED COMPONENTS core)
 find_library(FUZZ_ZSTD_LIBRARY zstd REQUIRED)
 find_library(FUZZ_DEFLATE_LIBRARY deflate REQUIRED)  # format.cpp's CRC-32
-set(record "${CMAKE_CURRENT_SOURCE_DIR}/../../plugins/record/record_core")
+set(record "${CMAKE_CURRENT_SOURCE_DIR}/../../plugins/record/lib")
 add_executable(record_reader_fuzz record_reader_fuzz.cpp
   ${record}/src/format.cpp ${record}/src/metadata.cpp ${record}/src/reader.cpp ${record}/src/writer.cpp)
 target_include_directories(record_reader_fuzz PRIVATE ${record}/include ${OpenCV_INCLUDE_DIRS})
