@@ -434,6 +434,10 @@ fs::path install_plugin_dir() {
   return "/usr/local/lib/dichflow/plugins";
 }
 
+#ifndef DICHFLOW_LIBDIR_TO_DATADIR  // set by core/CMakeLists.txt; builds of the sources elsewhere (the fuzz targets)
+#define DICHFLOW_LIBDIR_TO_DATADIR "../share"
+#endif
+
 fs::path shipped_graph_dir() {
   Dl_info info{};
   if (!dladdr(reinterpret_cast<void*>(&shipped_graph_dir), &info) || !info.dli_fname) return {};
