@@ -69,6 +69,19 @@ build() {
   cmake --build "$build_dir" -j "$jobs"
 }
 
+# What failed, and the lines of each failed test's output that say why (failures, sanitizer reports, the
+# sanitizer pass's own steps), from ctest's LastTest.log.
+failure_digest() {
+  local dir="$1/Testing/Temporary"
+  [ -f "$dir/LastTestsFailed.log" ] || return 0
+  echo "==== failure digest ===="
+  while IFS=: read -r _ name; do
+    echo "---- $name"
+    awk -v t="$name" '$0 ~ "^[0-9]+/[0-9]+ Testing: " t "$" {on = 1; next} on && /^[0-9]+\/[0-9]+ Testing: / {on = 0} on' \
+      "$dir/LastTest.log" | grep -E "FAILED|Failed|\*\*\*|Failure|ERROR|Sanitizer|SUMMARY|sanitize:|Expected|Which is|error:|Timeout" | tail -40
+  done < "$dir/LastTestsFailed.log"
+}
+
 [ "${SKIP_INSTALL:-0}" = 1 ] || { install_packages; install_arm64_packages; }
 build
 
@@ -85,7 +98,8 @@ case "$what" in
       sleep 1
     fi
     # Tests that share work directories or measure timing run alone (RUN_SERIAL); the rest use both cores.
-    ctest --test-dir "$build_dir" --output-on-failure -j "$jobs" --timeout 900
+    # On a failure, a digest at the very end (a CI log that keeps only its head and tail still shows what failed).
+    ctest --test-dir "$build_dir" --output-on-failure -j "$jobs" --timeout 900 || { failure_digest "$build_dir"; exit 8; }
     ;;
   *) echo "usage: $0 [demo|test|build]" >&2; exit 2 ;;
 esac
