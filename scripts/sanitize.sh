@@ -23,6 +23,9 @@ export ASAN_OPTIONS="detect_leaks=1:abort_on_error=0:detect_stack_use_after_retu
 export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1:suppressions=$here/tests/sanitize/ubsan.supp"
 export LSAN_OPTIONS="suppressions=$here/tests/sanitize/lsan.supp"   # glibc's dlerror buffer only (see the file)
 export DICHFLOW_CACHE_DIR="$build/test-plugin-cache"
+# ASan and UBSan at -O1 run the tests 2-4x slower, and the suite runs this beside other tests: wall-clock bounds
+# in the tests are multiplied by this (dichflow::testing::time_scale()).
+export DICHFLOW_TEST_TIME_SCALE="${DICHFLOW_TEST_TIME_SCALE:-4}"
 
 # Labels: the tests not built here (io, sim, cli, ...) are placeholders without labels, so they are not selected.
 # The corridor tests run the real data set (../shared/data, when present) for accuracy: over 300 s each under

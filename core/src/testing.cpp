@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <cstdlib>
 #include <random>
 
 namespace dichflow::testing {
@@ -103,6 +104,14 @@ std::vector<std::uint64_t> GraphHarness::collected_frames(const std::string& sta
   std::vector<std::uint64_t> out;
   for (auto& c : collected_messages(stage)) out.push_back(c.header.frame);
   return out;
+}
+
+double time_scale() {
+  const char* text = std::getenv("DICHFLOW_TEST_TIME_SCALE");
+  if (!text || !*text) return 1.0;
+  char* end = nullptr;
+  const double v = std::strtod(text, &end);
+  return end && *end == '\0' && v >= 1.0 && v <= 1000.0 ? v : 1.0;
 }
 
 }  // namespace dichflow::testing

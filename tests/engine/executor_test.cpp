@@ -252,7 +252,7 @@ connections: [s.value -> p.in]
   auto dt = std::chrono::steady_clock::now() - t0;
   stopper.join();
   EXPECT_EQ(r.status, RunResult::Status::Stopped) << r.error;
-  EXPECT_LT(dt, std::chrono::seconds(2));
+  EXPECT_LT(dt, dichflow::testing::scaled(std::chrono::seconds(2)));
 }
 
 TEST(Executor, StageRequestsStopAndInFlightFramesDrain) {
@@ -289,7 +289,7 @@ connections: [c.value -> s.value, s.value -> w.value, w.value -> p.in]
   EXPECT_EQ(r.status, RunResult::Status::Failed);
   EXPECT_NE(r.error.find("did not drain within 300 ms"), std::string::npos) << r.error;
   EXPECT_NE(r.error.find("w"), std::string::npos) << r.error;
-  EXPECT_LT(dt, std::chrono::milliseconds(2000));
+  EXPECT_LT(dt, dichflow::testing::scaled(std::chrono::milliseconds(2000)));
   // Let the stuck stage finish before the process ends (it was abandoned, not destroyed).
   std::this_thread::sleep_for(std::chrono::milliseconds(3000));
 }
@@ -359,10 +359,10 @@ TEST(Executor, RecordedPacingFollowsStamps) {
   auto dt = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   ASSERT_TRUE(r.ok());
   EXPECT_GE(dt, 0.19);
-  EXPECT_LT(dt, 1.0);
+  EXPECT_LT(dt, 1.0 * dichflow::testing::time_scale());
   auto t1 = std::chrono::steady_clock::now();
   r = h.run_string("stages:\n  s: {type: t.src, pace: max}\n  out: {type: t.collect}\nconnections: [s.out -> out.in]\n");
-  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count(), 0.15);
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count(), 0.15 * dichflow::testing::time_scale());
 }
 
 TEST(Executor, MessageTypeIsCheckedWhenRead) {
@@ -425,3 +425,18 @@ connections: [c.value -> w.value, w.value -> p.in]
 }
 
 }  // namespace
+
+// Wall-clock bounds in tests scale with DICHFLOW_TEST_TIME_SCALE (the sanitizer pass sets 4); nonsense is 1.
+TEST(Harness, TimeScaleComesFromTheEnvironment) {
+  const char* saved = std::getenv("DICHFLOW_TEST_TIME_SCALE");
+  const std::string keep = saved ? saved : "";
+  ::setenv("DICHFLOW_TEST_TIME_SCALE", "4", 1);
+  EXPECT_EQ(dichflow::testing::time_scale(), 4.0);
+  EXPECT_EQ(dichflow::testing::scaled(std::chrono::milliseconds(50)), std::chrono::milliseconds(200));
+  for (const char* bad : {"", "fast", "0.5", "-3", "2x"}) {
+    ::setenv("DICHFLOW_TEST_TIME_SCALE", bad, 1);
+    EXPECT_EQ(dichflow::testing::time_scale(), 1.0) << "'" << bad << "'";
+  }
+  if (saved) ::setenv("DICHFLOW_TEST_TIME_SCALE", keep.c_str(), 1);
+  else ::unsetenv("DICHFLOW_TEST_TIME_SCALE");
+}

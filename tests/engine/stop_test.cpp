@@ -118,12 +118,12 @@ connections: [c.value -> w.value, w.value -> p.in, c.value -> k.in]
   t.join();
   const double took = std::chrono::duration<double, std::milli>(Clock::now() - asked).count();
   ASSERT_EQ(Probe::halts.load(), 1);
-  EXPECT_LT(ms_between(Probe::halt_at, asked), 50) << "halt() must come at once, not after the drain";
+  EXPECT_LT(ms_between(Probe::halt_at, asked), 50 * dichflow::testing::time_scale()) << "halt() must come at once, not after the drain";
   EXPECT_GT(ms_between(Probe::stop_at, asked), 350) << "stop() comes after the (timed-out) drain";
   EXPECT_TRUE(r.drain_timed_out);
   EXPECT_TRUE(r.drain_failure_only);
   EXPECT_NE(r.error.find("stages still busy: w"), std::string::npos) << r.error;
-  EXPECT_LT(took, 1500);
+  EXPECT_LT(took, 1500 * dichflow::testing::time_scale());
   std::this_thread::sleep_for(std::chrono::milliseconds(3000));  // let the abandoned stage return
 }
 
@@ -178,9 +178,9 @@ connections: [c.value -> w.value, w.value -> p.in, c.value -> k.in]
   g.stop();
   t.join();
   EXPECT_EQ(Probe::halts.load(), 1);
-  EXPECT_LT(ms_between(Probe::halt_at, asked), 50);
+  EXPECT_LT(ms_between(Probe::halt_at, asked), 50 * dichflow::testing::time_scale());
   const double took = std::chrono::duration<double, std::milli>(Clock::now() - asked).count();
-  EXPECT_LT(took, 1000);
+  EXPECT_LT(took, 1000 * dichflow::testing::time_scale());
   EXPECT_TRUE(r.drain_timed_out);
   std::this_thread::sleep_for(std::chrono::milliseconds(5000));
 }
@@ -203,7 +203,7 @@ connections: [c.value -> k.in, a.value -> p.in]
     EXPECT_EQ(r.status, RunResult::Status::Completed) << aux;
     EXPECT_EQ(Probe::processed.load(), 5);
     EXPECT_EQ(Probe::halts.load(), 0) << "a normal end, not a stop";
-    EXPECT_LT(std::chrono::duration<double>(Clock::now() - t0).count(), 2.0);
+    EXPECT_LT(std::chrono::duration<double>(Clock::now() - t0).count(), 2.0 * dichflow::testing::time_scale());
   }
 }
 
@@ -273,7 +273,7 @@ connections: [c.value -> k.in, c.value -> f.in]
   EXPECT_EQ(r.error, "stage 'f' (t.async_fail) failed: the device stopped answering");
   EXPECT_EQ(r.error_stage, "f");
   EXPECT_EQ(Probe::halts.load(), 1) << "a failure halts the stages";
-  EXPECT_LT(std::chrono::duration<double>(Clock::now() - t0).count(), 2.0);
+  EXPECT_LT(std::chrono::duration<double>(Clock::now() - t0).count(), 2.0 * dichflow::testing::time_scale());
 }
 
 TEST(Stop, KeepAliveIsForSourcesAndBoolean) {

@@ -9,6 +9,7 @@
 
 #include "dichflow/engine.hpp"
 #include "dichflow/msgs/robot.hpp"
+#include "dichflow/testing.hpp"
 
 namespace fs = std::filesystem;
 using dichflow::Engine;
@@ -404,5 +405,5 @@ TEST_F(Validation, ValidationIsLinearInTheNumberOfStages) {
   const auto t0 = std::chrono::steady_clock::now();
   EXPECT_EQ(errors(yaml), "");
   const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  EXPECT_LT(s, 60.0) << "checking " << 2 * pairs << " stages took " << s << " s";
+  EXPECT_LT(s, 60.0 * dichflow::testing::time_scale()) << "checking " << 2 * pairs << " stages took " << s << " s";
 }

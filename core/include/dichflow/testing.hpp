@@ -14,6 +14,7 @@
 //   EXPECT_EQ(h.collected<msgs::Scalar>("out").size(), 2u);
 #pragma once
 
+#include <chrono>
 #include <filesystem>
 #include <map>
 #include <memory>
@@ -88,5 +89,14 @@ class GraphHarness {
   Engine engine_;
   std::shared_ptr<Store> store_ = std::make_shared<Store>();
 };
+
+// The factor for a test's wall-clock bounds (a stop within 50 ms, 11 frames in 150 ms): the environment variable
+// DICHFLOW_TEST_TIME_SCALE, default 1. Builds that run several times slower set it (the sanitizer pass: 4), so
+// their tests keep checking what they check, with bounds that hold at their speed. 1 when unset or not a number >= 1.
+double time_scale();
+template <class Duration>
+Duration scaled(Duration d) {
+  return std::chrono::duration_cast<Duration>(d * time_scale());
+}
 
 }  // namespace dichflow::testing
