@@ -245,14 +245,20 @@ TEST(TeachMemory, ADamagedCacheIsNeverUsed) {
     } catch (const Error& e) {
       EXPECT_NE(std::string(e.what()).find("teach image 3 in the cache file " + path + " is damaged"), std::string::npos) << e.what();
     }
-    EXPECT_THROW((void)m->coarse(3), Error);
+    EXPECT_NO_THROW((void)m->coarse(3));  // its descriptors are checked apart (a search reads them, not the J's)
   }
   flip(images + 3 * stride + 1000);  // repaired
   flip(images - (10 - 7) * coarse_bytes + 8);  // the coarse descriptor of J 7
   {
     auto m = TeachMemory::open(seq, p, TeachMemoryOptions{dir});
     EXPECT_NO_THROW((void)m->image(3));
-    EXPECT_THROW((void)m->coarse(7), Error);
+    EXPECT_NO_THROW((void)m->image(7));
+    try {
+      (void)m->coarse(7);
+      ADD_FAILURE() << "a damaged descriptor was handed out";
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("teach image 7's descriptors in the cache file " + path + " is damaged"), std::string::npos) << e.what();
+    }
   }
   flip(images - (10 - 7) * coarse_bytes + 8);
   flip(images - (10 - 5) * coarse_bytes - 20);  // the appearance of J 4 (the last floats of its block)
@@ -262,7 +268,7 @@ TEST(TeachMemory, ADamagedCacheIsNeverUsed) {
     EXPECT_THROW((void)m->appearance(4), Error);
   }
   flip(images - (10 - 5) * coarse_bytes - 20);
-  // The entry table (10 entries of 48 bytes, 64-aligned, just before the coarse descriptors), then the key.
+  // The entry table (10 entries of 56 bytes, 64-aligned, just before the coarse descriptors), then the key.
   for (const long offset : {images - 10 * coarse_bytes - 512 + 20, 200L}) {
     flip(offset);
     auto m = TeachMemory::open(seq, p, TeachMemoryOptions{dir});

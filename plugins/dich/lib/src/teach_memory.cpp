@@ -22,9 +22,10 @@ namespace {
 
 constexpr char kMagic[8] = {'D', 'I', 'C', 'H', 'T', 'M', '0', '1'};
 // Version 2 added the checks, version 3 fixed their handling of a block's last bytes, version 4 added the
-// appearance descriptor after each coarse descriptor; files of other versions are not read (the key text changes
-// with the version, so they are simply not found) and are rebuilt.
-constexpr std::uint32_t kVersion = 4;
+// appearance descriptor after each coarse descriptor, version 5 checks a J and its descriptors apart (a global
+// search reads every descriptor and only a few J's; one check over both read the whole file); files of other
+// versions are not read (the key text changes with the version, so they are simply not found) and are rebuilt.
+constexpr std::uint32_t kVersion = 5;
 // Floats per teach image after its coarse descriptor: the standardised appearance thumbnail.
 constexpr size_t kAppearanceFloats = static_cast<size_t>(kAppearanceWidth) * kAppearanceHeight;
 
@@ -44,9 +45,11 @@ struct Entry {
   std::uint64_t index, first_frame, last_frame;
   double first_stamp, last_stamp;
   std::uint32_t nonzero;
-  std::uint32_t check;  // image_check() of this J and its descriptors: checked on first use
+  std::uint32_t image_check;       // image_check() of this J: checked on its first use
+  std::uint32_t descriptor_check;  // descriptor_check() of its descriptors: checked on their first use
+  std::uint32_t reserved;
 };
-static_assert(sizeof(Entry) == 48);
+static_assert(sizeof(Entry) == 56);
 
 std::uint64_t fnv1a(const std::string& s) {
   std::uint64_t h = 0xcbf29ce484222325ULL;
@@ -88,7 +91,7 @@ std::uint64_t store_checksum(const std::uint8_t* base, size_t size) {
 
 // The checksum of a store's header (its checksum field taken as zero), key and entry table. Checked at every
 // open: they decide where everything else is read. The J's themselves are checked one by one on first use
-// (image_check), so that opening a cache larger than RAM still reads only the pages a run uses.
+// (image_check, descriptor_check), so that opening a cache larger than RAM still reads only the pages a run uses.
 std::uint64_t header_checksum(const std::uint8_t* base, const Header& stored) {
   Header h = stored;
   h.checksum = 0;
@@ -103,13 +106,18 @@ size_t descriptor_bytes(const Header& h) {
   return (static_cast<size_t>(h.coarse_w) * h.coarse_h + h.appearance_floats) * sizeof(float);
 }
 
-// 32-bit check of teach image k: its J bytes and its descriptors.
-std::uint32_t image_check(const std::uint8_t* base, const Header& h, size_t k) {
-  const size_t coarse_bytes = descriptor_bytes(h);
-  const std::uint64_t a = store_checksum(base + h.images_offset + k * h.image_stride, static_cast<size_t>(h.width) * h.height);
-  const std::uint64_t b = store_checksum(base + h.coarse_offset + k * coarse_bytes, coarse_bytes);
-  const std::uint64_t x = a ^ (b * 0x9E3779B97F4A7C15ULL) ^ k;
+// 32-bit checks of teach image k: of its J bytes, and of its descriptors (the index mixed in, so that a block
+// copied to another place does not pass).
+std::uint32_t fold_check(std::uint64_t sum, size_t k, std::uint64_t salt) {
+  const std::uint64_t x = (sum * 0x9E3779B97F4A7C15ULL) ^ k ^ salt;
   return static_cast<std::uint32_t>(x ^ (x >> 32));
+}
+std::uint32_t image_check(const std::uint8_t* base, const Header& h, size_t k) {
+  return fold_check(store_checksum(base + h.images_offset + k * h.image_stride, static_cast<size_t>(h.width) * h.height), k, 0);
+}
+std::uint32_t descriptor_check(const std::uint8_t* base, const Header& h, size_t k) {
+  const size_t bytes = descriptor_bytes(h);
+  return fold_check(store_checksum(base + h.coarse_offset + k * bytes, bytes), k, 0xD35C000000000000ULL);
 }
 
 // Fills in every entry's image check, then the header's checksum (the header must already be in place).
@@ -117,7 +125,9 @@ void seal(std::uint8_t* base, const Header& h) {
   for (size_t k = 0; k < h.count; ++k) {
     Entry e;
     std::memcpy(&e, base + h.entries_offset + k * sizeof(Entry), sizeof e);
-    e.check = image_check(base, h, k);
+    e.image_check = image_check(base, h, k);
+    e.descriptor_check = descriptor_check(base, h, k);
+    e.reserved = 0;
     std::memcpy(base + h.entries_offset + k * sizeof(Entry), &e, sizeof e);
   }
   Header sealed = h;
@@ -126,7 +136,7 @@ void seal(std::uint8_t* base, const Header& h) {
 }
 
 std::string key_text(const std::string& identity, const DifferenceParams& p, size_t frames) {
-  return "dich-teach-v4|" + identity + "|" + p.describe() + "|frames=" + std::to_string(frames);
+  return "dich-teach-v5|" + identity + "|" + p.describe() + "|frames=" + std::to_string(frames);
 }
 
 struct Layout {
@@ -316,25 +326,27 @@ void TeachMemory::attach(const std::uint8_t* base, size_t size) {
 }
 
 void TeachMemory::mark_all_verified() {
-  for (size_t k = 0; k < count_; ++k) verified_[k].store(1, std::memory_order_relaxed);
+  for (size_t k = 0; k < count_; ++k) verified_[k].store(kImageVerified | kDescriptorsVerified, std::memory_order_relaxed);
 }
 
-void TeachMemory::verify(size_t k) const {
-  if (verified_[k].load(std::memory_order_acquire)) return;
+void TeachMemory::verify(size_t k, std::uint8_t part) const {
+  if (verified_[k].load(std::memory_order_acquire) & part) return;
   Header h;
   std::memcpy(&h, base_, sizeof h);
   Entry e;
   std::memcpy(&e, entries_ + k * sizeof(Entry), sizeof e);
   // Two threads may both check the same image the first time: harmless, both get the same answer.
-  if (image_check(base_, h, k) != e.check)
-    throw Error("teach memory: teach image " + std::to_string(k) + " in the cache file " + (path_.empty() ? std::string("(memory)") : path_) +
+  const bool ok = part == kImageVerified ? image_check(base_, h, k) == e.image_check : descriptor_check(base_, h, k) == e.descriptor_check;
+  if (!ok)
+    throw Error("teach memory: teach image " + std::to_string(k) + (part == kImageVerified ? "" : "'s descriptors") + " in the cache file " +
+                (path_.empty() ? std::string("(memory)") : path_) +
                 " is damaged (its check does not match): delete the file, or set rebuild: true on the teach memory, to recompute it");
-  verified_[k].store(1, std::memory_order_release);
+  verified_[k].fetch_or(part, std::memory_order_acq_rel);
 }
 
 cv::Mat TeachMemory::image(size_t k) const {
   if (k >= count_) throw InputError("teach memory: image " + std::to_string(k) + " of " + std::to_string(count_));
-  verify(k);
+  verify(k, kImageVerified);
   return cv::Mat(height_, width_, CV_8UC1, const_cast<std::uint8_t*>(images_ + k * image_stride_));
 }
 
@@ -347,7 +359,7 @@ TeachImageInfo TeachMemory::info(size_t k) const {
 
 const float* TeachMemory::coarse(size_t k) const {
   if (k >= count_) throw InputError("teach memory: coarse " + std::to_string(k) + " of " + std::to_string(count_));
-  verify(k);
+  verify(k, kDescriptorsVerified);
   return coarse_ + k * descriptor_floats_;
 }
 

@@ -126,7 +126,9 @@ class TeachMemory {
  private:
   TeachMemory() = default;
   void attach(const std::uint8_t* base, size_t size);  // parse + validate header of a complete store
-  void verify(size_t k) const;  // throws Error when teach image k of a cache file fails its check
+  // Throws Error when a part of teach image k of a cache file fails its check: its J, or its descriptors.
+  static constexpr std::uint8_t kImageVerified = 1, kDescriptorsVerified = 2;
+  void verify(size_t k, std::uint8_t part) const;
   void mark_all_verified();     // a store computed in this process needs no check
 
   DifferenceParams params_;
