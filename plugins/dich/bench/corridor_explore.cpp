@@ -57,6 +57,7 @@ int main(int argc, char** argv) {
   lp.pairing.min_columns = static_cast<int>(num("minc", lp.pairing.min_columns));
   lp.pairing.normalise_rows = num("rown", lp.pairing.normalise_rows) != 0;
   lp.pairing.global.exhaustive_below = static_cast<int>(num("exh", lp.pairing.global.exhaustive_below));
+  lp.pairing.global.start_check = static_cast<int>(num("startcheck", lp.pairing.global.start_check));
   if (args.has("slopes")) {
     lp.pairing.global.slopes.clear();
     std::string s = args.str("slopes", "");

@@ -95,6 +95,10 @@ void declare_pairing(dichflow::ParamDeclarations& d) {
                   "(16x12 thumbnails) beside the difference images in the line scores (0 = difference images alone, thesis)").range(0, 100);
   d.param<std::int64_t>("global_confirm_searches", p.global.confirm_searches, "exhaustive global search: also confirm a place when this many "
                         "searches in a row found it (0 = off)").range(0, 1000);
+  d.param<std::int64_t>("global_start_check", p.global.start_check, "start of route: on the first this many moving images also search the whole "
+                        "record, the start a candidate of its own, and follow the search where the start scores no better than the background and "
+                        "a place elsewhere above it (0 = trust the start, thesis)")
+      .range(0, 1000).unit("repeat images");
   d.param<std::int64_t>("global_candidates", p.global.candidates, "global search: coarse candidates verified with the full similarity").range(1, 1000);
   d.param<std::string>("global_slopes", "0.5,0.75,1,1.25,1.5,2,2.5,3", "global search: slopes tried by the coarse line search (comma-separated)");
   d.param<std::string>("preset", "default", "default, or thesis: the lambda blend, equal-weight fits, first fit after 5 images, no standstill, no re-search, "
@@ -141,6 +145,7 @@ void read_pairing(const dichflow::Config& c, dich::SimilarityParams& s, dich::Pa
   p.global.candidates = c.get<int>("global_candidates");
   p.global.appearance_weight = c.get<double>("global_appearance_weight");
   p.global.confirm_searches = c.get<int>("global_confirm_searches");
+  p.global.start_check = c.get<int>("global_start_check");
   p.global.slopes.clear();
   std::stringstream ss(c.get<std::string>("global_slopes"));
   std::string item;

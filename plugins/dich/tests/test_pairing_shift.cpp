@@ -212,6 +212,40 @@ TEST(Pairing, GlobalSearchFindsAKidnappedStart) {
   }
 }
 
+// Start of route is an assumption: a robot set down a good part of the way along the route is found on its first
+// images (the start check searches the whole record beside the start), and a robot that does start at the start
+// keeps its start-of-route pairing throughout. Without the check (thesis) the part-way start is paired wrong.
+TEST(Pairing, StartOfRouteIsCheckedAgainstTheWholeRecord) {
+  const DifferenceParams dp = test_difference();
+  SyntheticSequence teach(scene(), 601, 0, 3, 0, 1.0, 8, "start-teach");
+  SyntheticSequence part_way(scene(), 81, 170 * 2 * 3, 3, 0, 1.0, 9, "start-partway");
+  SyntheticSequence at_start(scene(), 81, 0, 3, 0, 1.0, 10, "start-atstart");
+  auto mem = TeachMemory::open(teach, dp);
+  const auto wrong_images = [&](const LocalizerParams& lp, SyntheticSequence& repeat, std::int64_t start, int& searched) {
+    Localizer loc(mem, lp);
+    int wrong = 0;
+    searched = 0;
+    for (const auto& J : repeat_images(repeat, dp)) {
+      const auto r = loc.push(J);
+      searched += r.pairing.global_search_ran;
+      wrong += !r.pairing.localized || std::abs(r.pairing.teach_index - (start + static_cast<std::int64_t>(J.index))) > 2;
+    }
+    return wrong;
+  };
+  LocalizerParams lp;  // start_of_route, the start check on (default)
+  ASSERT_EQ(lp.pairing.initial, InitialMode::start_of_route);
+  ASSERT_GT(lp.pairing.global.start_check, 0);
+  int searched = 0;
+  EXPECT_LE(wrong_images(lp, part_way, 170, searched), 1) << "a part-way start found on the first images";
+  EXPECT_EQ(wrong_images(lp, at_start, 0, searched), 0) << "a true start kept";
+  EXPECT_LE(searched, lp.pairing.global.start_check) << "the check ends once the start is confirmed";
+  LocalizerParams off = lp;
+  off.pairing.global.start_check = 0;
+  const int wrong_without = wrong_images(off, part_way, 170, searched);
+  std::printf("part-way start, start of route: %d of 81 images wrong without the start check (%d searches)\n", wrong_without, searched);
+  EXPECT_GE(wrong_without, 5) << "without the check the start is trusted for a while";
+}
+
 // Bytes of `file` mapped into this process (the Rss of its mappings in /proc/self/smaps).
 std::size_t resident_bytes_of_mapping(const std::string& file) {
   std::ifstream smaps("/proc/self/smaps");
@@ -240,20 +274,37 @@ TEST(Pairing, ALongRecordIsOnlyReadWhereTheWindowIs) {
   const std::size_t file_bytes = std::filesystem::file_size(mem->path());
   EXPECT_GT(file_bytes, 30000000u);
 
-  Localizer loc(mem, LocalizerParams{});
   SyntheticSequence repeat(scene(), 121, 0, 3, 0, 1.0, 12, "long-repeat");
-  int on_diagonal = 0;
-  for (const auto& J : repeat_images(repeat, dp)) {
-    const auto r = loc.push(J);
-    if (std::abs(r.pairing.teach_index - static_cast<std::int64_t>(J.index)) <= 1) ++on_diagonal;
-  }
-  EXPECT_GE(on_diagonal, 55);
-  const std::size_t resident = resident_bytes_of_mapping(mem->path());
-  std::printf("teach cache file %zu bytes, %zu mapped in after tracking 60 images\n", file_bytes, resident);
+  const auto track = [&](const LocalizerParams& lp) {
+    auto m = TeachMemory::open(teach, dp, TeachMemoryOptions{dir.string()});  // a mapping of its own
+    Localizer loc(m, lp);
+    int on_diagonal = 0;
+    for (const auto& J : repeat_images(repeat, dp)) {
+      const auto r = loc.push(J);
+      if (std::abs(r.pairing.teach_index - static_cast<std::int64_t>(J.index)) <= 1) ++on_diagonal;
+    }
+    EXPECT_GE(on_diagonal, 55);
+    return resident_bytes_of_mapping(m->path());
+  };
+  LocalizerParams no_check;
+  no_check.pairing.global.start_check = 0;
+  const std::size_t tracking = track(no_check);
+  const std::size_t checked = track(LocalizerParams{});
+  std::printf("teach cache file %zu bytes, %zu mapped in after tracking 60 images, %zu with the start check\n", file_bytes,
+              tracking, checked);
   // The window covers teach images 0..~110 (w_t = 50 ahead of the prediction) plus page fault-around: a
   // quarter of the file is a generous bound; reading everything would give 100 %.
-  EXPECT_GT(resident, 0u) << "the teach images must be read through the mapping of " << mem->path();
-  EXPECT_LT(resident, file_bytes / 4);
+  EXPECT_GT(tracking, 0u) << "the teach images must be read through the mapping of " << mem->path();
+  EXPECT_LT(tracking, file_bytes / 4);
+  // The start check reads every J's descriptors (a few KB each) and the verified bands around its candidates on
+  // its first images: bounded by the check, not by the record's length. (Checking the J's and their descriptors
+  // together, teach cache v4, read the whole file here.)
+  const std::size_t descriptors = mem->size() * (mem->bytes_per_image() - static_cast<std::size_t>(mem->width()) * mem->height());
+  const GlobalSearchParams g;
+  const std::size_t bands = static_cast<std::size_t>(g.start_check) * (g.candidates + 1) * (2 * g.margin + 1) *
+                            static_cast<std::size_t>(mem->width()) * mem->height();
+  EXPECT_LT(checked, file_bytes / 4 + descriptors + bands);
+  EXPECT_LT(checked, file_bytes / 2);
   std::filesystem::remove_all(dir);
 }
 

@@ -78,6 +78,7 @@ void PairingTracker::reset() {
   next_j_ = 0;
   report_ = GlobalSearchReport{};
   initialized_ = p_.initial == InitialMode::start_of_route;
+  start_checking_ = initialized_ && p_.global.start_check > 0;
   m_ = p_.initial_slope;
   b_ = p_.initial_intercept;
   // Start of route: the position is known to about a teach image, the rate only to the allowed slopes (the repeat
@@ -444,7 +445,7 @@ void PairingTracker::zscore_columns(std::vector<float>& M, std::int64_t n, size_
   }
 }
 
-bool PairingTracker::global_search(size_t& evaluations) {
+bool PairingTracker::global_search(size_t& evaluations, double prior) {
   const GlobalSearchParams& g = p_.global;
   report_ = GlobalSearchReport{};
   report_.ran = true;
@@ -539,6 +540,14 @@ bool PairingTracker::global_search(size_t& evaluations) {
     for (auto c : chosen) near = near || std::abs(c - ie) < g.candidate_separation;
     if (!near) chosen.push_back(ie);
   }
+  // The start-of-route assumption competes as a candidate of its own (unless one is already there).
+  std::int64_t prior_ie = -1;
+  if (std::isfinite(prior)) {
+    prior_ie = std::clamp<std::int64_t>(std::llround(prior), 0, n - 1);
+    bool near = false;
+    for (auto c : chosen) near = near || std::abs(c - prior_ie) <= p_.inlier_distance;
+    if (!near) chosen.push_back(prior_ie);
+  }
   // (3) Verification with the full similarity in a band around each candidate line.
   double bg_sum = 0;
   size_t bg_n = 0;
@@ -602,6 +611,8 @@ bool PairingTracker::global_search(size_t& evaluations) {
       ls += bestv > -std::numeric_limits<float>::max() ? bestv : 0.0f;
     }
     cand.line_score = ls / static_cast<double>(E);
+    if (prior_ie >= 0 && std::abs(ie - prior_ie) <= p_.inlier_distance && report_.prior < 0)
+      report_.prior = static_cast<int>(report_.candidates.size());
     report_.candidates.push_back(cand);
   }
   if (report_.candidates.empty()) return false;
@@ -677,6 +688,30 @@ bool PairingTracker::global_search(size_t& evaluations) {
   return report_.confident;
 }
 
+// The start of route against the search just run with it as a candidate (report_.prior). It holds where the best
+// place is the start and the search is confident; it is beaten by a confident place elsewhere, or where the evidence
+// is against the start: the start scores no better than the background (the verified bands' mean; the z-scored
+// map's 0) while the best place scores above it. A place elsewhere that merely scores higher than a start above the
+// background does not beat it: the best of many places is biased upwards (measured on a derived repeat at a fifth
+// of the teach's contrast: start 0.29 against background 0.22, a wrong best 0.82 a tenth of the route away; on
+// part-way starts the start scored below the background, 0.62 against 0.65 and 0.51 against 0.54). Otherwise the
+// check goes on with the next image.
+PairingTracker::StartVerdict PairingTracker::judge_start(double prior, bool confident) const {
+  const GlobalSearchParams& g = p_.global;
+  const int top = report_.best >= 0 ? report_.best : report_.guess;
+  if (top < 0) return StartVerdict::open;  // no evidence either way (blank images)
+  const GlobalCandidate& t = report_.candidates[static_cast<size_t>(top)];
+  const double at = t.m * history_.back().k + t.b;
+  if (std::abs(at - prior) <= p_.inlier_distance) return confident ? StartVerdict::holds : StartVerdict::open;
+  if (confident) return StartVerdict::beaten;
+  if (report_.prior < 0) return StartVerdict::open;
+  const bool exhaustive = g.exhaustive_below > 0 && static_cast<std::int64_t>(teach_->size()) <= g.exhaustive_below;
+  const auto rank = [&](const GlobalCandidate& c) { return exhaustive ? c.coarse_score : c.quality; };
+  const double base = exhaustive ? 0.0 : report_.background;
+  const double best = rank(t), start = rank(report_.candidates[static_cast<size_t>(report_.prior)]);
+  return start <= base && best > base ? StartVerdict::beaten : StartVerdict::open;
+}
+
 PairingResult PairingTracker::push(const DifferenceImage& repeat) {
   if (repeat.image.type() != CV_8UC1 || repeat.image.cols != teach_->width() || repeat.image.rows != teach_->height())
     throw InputError("pairing: repeat J must be CV_8UC1 " + std::to_string(teach_->width()) + "x" +
@@ -740,13 +775,42 @@ PairingResult PairingTracker::push(const DifferenceImage& repeat) {
     b_ = x_ - v_ * k;
   }
 
+  // Start of route, first images: is the robot where the start assumes? (GlobalSearchParams::start_check)
+  bool checked = false, check_confident = false;
+  if (start_checking_ && static_cast<int>(history_.size()) <= p_.global.start_check) {
+    const double prior = m_ * k + b_;
+    const double m0 = m_, b0 = b_;  // a confident search sets the trend; the start's own course keeps it
+    res.global_search_ran = true;
+    check_confident = global_search(res.evaluations, prior);
+    m_ = m0;
+    b_ = b0;
+    const StartVerdict verdict = judge_start(prior, check_confident);
+    if (verdict == StartVerdict::holds) start_checking_ = false;
+    // The check's searches are not a re-search's agreement run (unless the search's course takes over).
+    if (verdict != StartVerdict::beaten && (!start_checking_ || static_cast<int>(history_.size()) == p_.global.start_check))
+      agree_streak_ = 0;
+    if (verdict == StartVerdict::beaten) {
+      // Hand over to the global search's course from this image on, as if it had started that way.
+      start_checking_ = false;
+      initialized_ = false;
+      checked = true;
+    }
+  } else {
+    start_checking_ = false;
+  }
+
   bool searched = false;
   if (!initialized_) {
     // The search runs from the first image: before min_columns (or while not confident) its best candidate is
     // reported as a guess (an estimate for every image, as single-image place recognition gives), confirmed only
     // by a confident line over enough images.
     res.global_search_ran = searched = true;
-    initialized_ = global_search(res.evaluations);
+    initialized_ = checked ? check_confident : global_search(res.evaluations);
+    if (checked && check_confident) {  // the search's line, which the check kept out of the trend above
+      const GlobalCandidate& bc = report_.candidates[static_cast<size_t>(report_.best)];
+      m_ = bc.m;
+      b_ = bc.b;
+    }
     res.confidence = report_.confidence;
     res.columns = static_cast<int>(history_.size());
     if (!initialized_) {

@@ -75,6 +75,7 @@ void GlobalSearchParams::validate() const {
   if (appearance_shift < 0 || appearance_shift > kAppearanceWidth / 4)
     fail("PairingParams.global.appearance_shift", "in 0..4", appearance_shift);
   if (confirm_searches < 0) fail("PairingParams.global.confirm_searches", ">= 0 (0 = off)", confirm_searches);
+  if (start_check < 0) fail("PairingParams.global.start_check", ">= 0 (0 = off)", start_check);
   if (exhaustive_below < 0) fail("PairingParams.global.exhaustive_below", ">= 0 (0 = never)", exhaustive_below);
   if (!(min_confidence >= 0.0 && min_confidence <= 1.0))
     fail("PairingParams.global.min_confidence", "in [0, 1]", min_confidence);

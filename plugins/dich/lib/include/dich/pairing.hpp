@@ -32,6 +32,7 @@
 
 #include <cstdint>
 #include <deque>
+#include <limits>
 #include <memory>
 #include <unordered_map>
 #include <vector>
@@ -100,6 +101,7 @@ struct GlobalSearchReport {
   std::vector<GlobalCandidate> candidates;  ///< in coarse order; best = index `best`
   int best = -1;
   int guess = -1;  ///< best candidate by quality even when not verified or not confident (the reported guess)
+  int prior = -1;  ///< the candidate standing for the start-of-route assumption (start check), else -1
 };
 
 class PairingTracker {
@@ -158,7 +160,12 @@ class PairingTracker {
   double support(const std::vector<Point>& pts, double m, double b) const;
   void kalman_step(const Fit& f, const std::vector<Point>& pts, int columns, PairingResult& res);
   void set_state(double x, double v, double pxx, double pvv, double pxv);
-  bool global_search(size_t& evaluations);
+  /// prior: where the start-of-route trend places the newest image (teach images), searched as a candidate of
+  /// its own (report_.prior); NaN = no prior.
+  bool global_search(size_t& evaluations, double prior = std::numeric_limits<double>::quiet_NaN());
+  /// Start of route: whether the search (just run with the prior) contradicts the start, or confirms it.
+  enum class StartVerdict { open, holds, beaten };
+  StartVerdict judge_start(double prior, bool confident) const;
   void coarse_map(size_t first, std::vector<float>& C) const;
   void appearance_map(size_t first, std::vector<float>& A) const;
   static void zscore_columns(std::vector<float>& M, std::int64_t n, size_t E);
@@ -172,6 +179,7 @@ class PairingTracker {
   std::deque<Entry> history_;
   std::uint64_t next_j_ = 0;
   bool initialized_ = false;  // a trend exists (start_of_route: always)
+  bool start_checking_ = false;  // start of route: the start is still being checked against the whole record
   double m_ = 1.0, b_ = 0.0;  // the trend in motion-index units (kalman: derived from the state)
   // Kalman state at motion index k_state_: position x_, rate v_, covariance P.
   double k_state_ = 0, x_ = 0, v_ = 1, pxx_ = 1, pvv_ = 0.25, pxv_ = 0;

@@ -184,6 +184,13 @@ struct GlobalSearchParams {
   /// of the starts by the 6th image, 4 confirms 55 % (94 % by the 10th); the corridor pair per query 0.955 and
   /// 0.973 (the tracker that takes over lags where the guesses do not).
   int confirm_searches = 4;
+  /// Start of route is an assumption, not a fact: on the first this many moving images the whole record is
+  /// searched as well, with the assumed place as a candidate of its own. Where the start scores no better than
+  /// the background while a place elsewhere scores above it, or the search confidently finds a place elsewhere,
+  /// the global search's course takes over (guesses, then a confirmed place); a confirmed start ends the check.
+  /// 0 = trust the start (thesis). Measured on derived repeats that start a third of the way along the route,
+  /// with start_of_route: within +-5 frames 0.714 -> 1.000 (dashcam), 0.938 -> 1.000 (sim); docs/accuracy.md.
+  int start_check = 5;
 
   void validate() const;
 };

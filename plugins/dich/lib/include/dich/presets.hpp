@@ -25,6 +25,7 @@ inline void apply_thesis_behaviour(LocalizerParams& p) {
   p.pairing.global.report_guess = false;
   p.pairing.global.appearance_weight = 0.0;
   p.pairing.global.confirm_searches = 0;
+  p.pairing.global.start_check = 0;
   p.shift.rate_max = 0.0;
   p.shift.half_life = 0.0;
   p.shift.peak_floor = 0.0;
