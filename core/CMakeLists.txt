@@ -9,6 +9,7 @@ add_library(dichflow_core SHARED
   src/plugin_cache.cpp
   src/plugin_scanner.cpp
   src/executor.cpp
+  src/thread_priority.cpp
   src/engine.cpp
   src/describe.cpp
   src/log.cpp)

@@ -177,7 +177,8 @@ std::string expand_yaml(const ResolvedGraph& g) {
     }
   }
   o << "settings:\n  max_frames_in_flight: " << g.decl.settings.max_frames_in_flight
-    << "\n  drain_timeout: " << g.decl.settings.drain_timeout.count() / 1000.0 << "\n";
+    << "\n  drain_timeout: " << g.decl.settings.drain_timeout.count() / 1000.0
+    << "\n  control_nice: " << g.decl.settings.control_nice << "\n";
   if (!g.resources.empty()) {
     o << "resources:\n";
     for (auto& r : g.resources) {
@@ -193,6 +194,7 @@ std::string expand_yaml(const ResolvedGraph& g) {
     o << "  " << yaml_scalar(s.decl->name) << ":\n    type: " << s.decl->type << "\n";
     if (!s.decl->pace.empty()) o << "    pace: " << s.decl->pace << "\n";
     if (s.decl->keep_alive >= 0) o << "    keep_alive: " << (s.decl->keep_alive ? "true" : "false") << "\n";
+    if (s.decl->control_path) o << "    control_path: true\n";
     if (!s.params.empty()) {
       o << "    params:\n";
       for (auto& [k, p] : s.params) o << "      " << k << ": " << yaml_scalar(to_string(p.value)) << (p.was_set ? "" : "  # default") << "\n";

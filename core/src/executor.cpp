@@ -2,6 +2,9 @@
 //
 // Every stage is one tbb::flow::function_node (serial, or unlimited when the stage is concurrent). Sources run
 // on threads of their own, so a source blocked on a device never holds a TBB worker and can be interrupted.
+// The control path (stages marked `control_path: true` and every stage they wait for) does not use the TBB
+// workers: each of its stages has threads of its own (a lane), at a raised priority when the system allows it,
+// so that background stages holding every worker, or other processes, do not hold back a motor command.
 //
 // Invariants that make joins never stall and memory stay bounded:
 //  * Every edge carries exactly one envelope per frame of its source, in frame order. A stage that produces
@@ -11,9 +14,11 @@
 //    frames keep every edge in frame order.
 //  * Each envelope in flight holds a count on its frame; a source waits while it has max_frames_in_flight
 //    unfinished frames. With `block` queues nothing is lost; `latest` queues drop whole frames (counted).
+#include <pthread.h>
 #include <tbb/flow_graph.h>
 #include <tbb/global_control.h>
 #include <tbb/task_arena.h>
+#include <tbb/task_scheduler_observer.h>
 
 #include <algorithm>
 #include <atomic>
@@ -28,6 +33,7 @@
 #include "dichflow/log.hpp"
 #include "graph_model.hpp"
 #include "registry.hpp"
+#include "thread_priority.hpp"
 
 namespace dichflow {
 
@@ -113,6 +119,28 @@ struct Samples {
   }
 };
 
+// TBB starts its workers lazily, from whichever thread first asks for them: possibly a control-path thread, whose
+// nice value and name a new thread inherits. A thread entering the background arena takes the engine thread's back,
+// so that background stages never run ahead of other processes by accident.
+class BackgroundThreads : public tbb::task_scheduler_observer {
+ public:
+  explicit BackgroundThreads(tbb::task_arena& arena) : tbb::task_scheduler_observer(arena), nice_(this_thread_nice()) {
+    pthread_getname_np(pthread_self(), name_, sizeof name_);
+    observe(true);
+  }
+  ~BackgroundThreads() override { observe(false); }
+  void on_scheduler_entry(bool) override {
+    if (this_thread_nice() != nice_) (void)set_this_thread_nice(nice_);
+    char name[sizeof name_] = {};
+    pthread_getname_np(pthread_self(), name, sizeof name);
+    if (std::string_view(name).starts_with("ctl:")) pthread_setname_np(pthread_self(), name_);
+  }
+
+ private:
+  const int nice_;
+  char name_[16] = {};
+};
+
 }  // namespace
 
 struct Graph::Running {
@@ -170,7 +198,18 @@ struct Graph::Running {
     std::map<std::uint64_t, Result> done;
     std::uint64_t next_release = 0;
 
-    std::unique_ptr<tbb::flow::function_node<int>> node;
+    std::unique_ptr<tbb::flow::function_node<int>> node;  // background stages: run on the TBB workers
+    bool on_control_path = false;
+    // Control-path stages: threads of their own (one, or one per core for a concurrent stage) that take the
+    // stage's ready frames, each with a high-priority arena for the TBB algorithms the stage runs inside.
+    struct Lane {
+      std::mutex mu;
+      std::condition_variable cv;
+      std::size_t tickets = 0;  // frames pushed to `ready` and not yet taken (some may have been dropped since)
+      bool closing = false;
+      std::vector<std::thread> threads;
+    };
+    std::unique_ptr<Lane> lane;
     Samples calls, latency;
     std::atomic<std::uint64_t> skipped{0};
 
@@ -230,6 +269,7 @@ struct Graph::Running {
   // Declared before the stages so that they are destroyed after them: each stage's function_node unlinks
   // itself from the graph's node list in its destructor, so the graph must still exist then.
   std::unique_ptr<tbb::task_arena> arena;
+  std::unique_ptr<BackgroundThreads> background_threads;
   std::unique_ptr<tbb::flow::graph> flow;
   std::vector<std::unique_ptr<StageRt>> stages;
   std::vector<std::unique_ptr<Conn>> conns;
@@ -244,6 +284,8 @@ struct Graph::Running {
   std::size_t keep_alive_running = 0;  // sources that keep the graph alive (see StageSpec::auxiliary)
   std::atomic<std::uint64_t> frames{0};
   Clock::time_point t0;
+  int cores = 1;
+  std::atomic<bool> priority_warned{false};
   bool abandoned = false;  // a stage never returned: the TBB graph cannot be destroyed safely
   bool drain_failure_only = false;  // the run failed only because the drain timed out
   std::atomic<bool> stats_ready{false};
@@ -254,6 +296,7 @@ struct Graph::Running {
     if (abandoned) {
       // A stage is stuck inside process(); destroying the graph would wait for it for ever.
       (void)flow.release();
+      (void)background_threads.release();
       (void)arena.release();
       for (auto& s : stages) (void)s->impl.release();
     }
@@ -347,7 +390,98 @@ struct Graph::Running {
       victim.reset();  // free the dropped frame's messages before its slot is released
       finish(s, seq, std::move(r));
     }
-    if (pushed) s.node->try_put(0);
+    if (pushed) wake(s);
+  }
+
+  // One call of run_one() for a frame pushed to `ready`, on the stage's lane or on the TBB workers.
+  void wake(StageRt& s) {
+    if (!s.lane) {
+      s.node->try_put(0);
+      return;
+    }
+    {
+      std::lock_guard lk(s.lane->mu);
+      ++s.lane->tickets;
+    }
+    s.lane->cv.notify_one();
+  }
+
+  // ----- the control path -----
+
+  // Marks the control path: the stages marked in the graph and, upstream, every stage whose results a marked
+  // stage waits for (joined inputs; a sampled input or a back edge is not waited for). Stages are in
+  // topological order, so one pass from the end finds them all.
+  void mark_control_path() {
+    for (auto it = stages.rbegin(); it != stages.rend(); ++it) {
+      StageRt& s = **it;
+      s.on_control_path = s.rs->decl->control_path;
+      for (auto& port : s.outputs)
+        for (Conn* c : port) s.on_control_path = s.on_control_path || (c->to->on_control_path && !c->to->in_sampled[c->to_port]);
+    }
+  }
+
+  // Called on every control-path thread (lanes and control sources) as it starts: ahead of the other processes
+  // when the system allows it, else a warning (once per run) and on at the normal priority.
+  void raise_control_priority() {
+    const int nice = g.decl.settings.control_nice;
+    if (nice == 0) return;
+    const std::string why = set_this_thread_nice(nice);
+    if (why.empty() || priority_warned.exchange(true)) return;
+    log_warn("control path: cannot raise its threads to nice " + std::to_string(nice) + " (" + why +
+             "): they run at the normal priority, so other busy processes can delay motor commands. Allow it with "
+             "CAP_SYS_NICE (setcap cap_sys_nice+ep on the dichflow binary) or a nice limit (limits.conf: "
+             "'USER - nice " + std::to_string(nice) + "'), or set settings.control_nice: 0 to silence this");
+  }
+
+  // "ctl:STAGE" (first 15 bytes) in top -H, perf and gdb; tests recognise the control path by it.
+  static void name_control_thread(const StageRt& s) {
+    pthread_setname_np(pthread_self(), ("ctl:" + s.name).substr(0, 15).c_str());
+  }
+
+  // Before the TBB nodes are made: a stage whose lane cannot get a thread runs on the workers instead.
+  void start_lanes() {
+    for (auto& s : stages) {
+      if (s->kind == StageKind::Source || !s->on_control_path) continue;
+      s->lane = std::make_unique<StageRt::Lane>();
+      const int threads = s->rs->spec->is_concurrent() ? cores : 1;
+      try {
+        for (int t = 0; t < threads; ++t) s->lane->threads.emplace_back([this, sp = s.get()] { lane_loop(*sp); });
+      } catch (const std::system_error& e) {
+        log_warn("control path: cannot start a thread for stage '" + s->name + "' (" + e.what() + ")" +
+                 (s->lane->threads.empty() ? "; it runs with the background stages" : ""));
+        if (s->lane->threads.empty()) s->lane.reset();
+      }
+    }
+  }
+
+  void lane_loop(StageRt& s) {
+    raise_control_priority();
+    name_control_thread(s);
+    // TBB workers help this arena before the normal-priority one of the background stages.
+    tbb::task_arena arena(cores, 1, tbb::task_arena::priority::high);
+    StageRt::Lane& lane = *s.lane;
+    for (;;) {
+      {
+        std::unique_lock lk(lane.mu);
+        lane.cv.wait(lk, [&] { return lane.tickets > 0 || lane.closing; });
+        if (lane.tickets == 0) return;
+        --lane.tickets;
+      }
+      arena.execute([&] { run_one(s); });
+    }
+  }
+
+  // After the drain (nothing left to run): join the lanes' threads; detach them when a stage never returned.
+  void end_lanes(bool join) {
+    for (auto& s : stages) {
+      if (!s->lane) continue;
+      {
+        std::lock_guard lk(s->lane->mu);
+        s->lane->closing = true;
+      }
+      s->lane->cv.notify_all();
+      for (auto& t : s->lane->threads) join ? t.join() : t.detach();
+    }
   }
 
   void run_one(StageRt& s) {
@@ -459,6 +593,10 @@ struct Graph::Running {
   // ----- sources -----
 
   void source_loop(StageRt& s) {
+    if (s.on_control_path) {
+      raise_control_priority();
+      name_control_thread(s);
+    }
     const std::size_t limit = g.decl.settings.max_frames_in_flight;
     const bool paced = s.rs->decl->pace == "recorded";
     bool have_first = false;
@@ -530,9 +668,10 @@ struct Graph::Running {
     RunResult result;
     t0 = Clock::now();
     // Workers for both cores even though this thread only waits: TBB's default leaves one slot to the caller.
-    const int cores = tbb::info::default_concurrency();
+    cores = tbb::info::default_concurrency();
     tbb::global_control workers(tbb::global_control::max_allowed_parallelism, static_cast<std::size_t>(cores) + 1);
     arena = std::make_unique<tbb::task_arena>(cores, 0);
+    background_threads = std::make_unique<BackgroundThreads>(*arena);
 
     std::string setup_error;
     // Resources first: stages receive them in configure().
@@ -597,6 +736,7 @@ struct Graph::Running {
         for (std::size_t p = 0; p < s->in_connected.size(); ++p)
           if (s->in_connected[p] && !s->in_sampled[p]) ++s->joined;
       stats_ready = true;  // `stages` and `conns` are complete: Graph::live_stats() may read them from now on
+      mark_control_path();
       // Create and configure.
       for (auto& s : stages) {
         try {
@@ -638,10 +778,11 @@ struct Graph::Running {
       return result;
     }
 
+    start_lanes();
     arena->execute([&] {
       flow = std::make_unique<tbb::flow::graph>();
       for (auto& s : stages) {
-        if (s->kind == StageKind::Source) continue;
+        if (s->kind == StageKind::Source || s->lane) continue;
         StageRt* sp = s.get();
         const std::size_t conc = s->rs->spec->is_concurrent() ? tbb::flow::unlimited : tbb::flow::serial;
         s->node = std::make_unique<tbb::flow::function_node<int>>(*flow, conc, [this, sp](int) {
@@ -737,9 +878,11 @@ struct Graph::Running {
     }
     if (drained) {
       for (auto& t : source_threads) t.join();
+      end_lanes(true);
       arena->execute([&] { flow->wait_for_all(); });
     } else {
       for (auto& t : source_threads) t.detach();
+      end_lanes(false);
       abandoned = true;
       result.drain_timed_out = true;
       std::string busy;

@@ -471,7 +471,7 @@ class Parser {
         diags_.error(at(file, section_keys["settings"]), "settings: belongs in the top-level graph, not in an included file",
                      "move it to the graph that includes this file");
       } else {
-        for_each_key(sections["settings"], file, "settings", {"max_frames_in_flight", "drain_timeout"},
+        for_each_key(sections["settings"], file, "settings", {"max_frames_in_flight", "drain_timeout", "control_nice"},
                      [&](const std::string& key, const YAML::Node&, const YAML::Node& v) {
                        auto s = scalar_decl(v, file, base, vars, key);
                        try {
@@ -480,6 +480,10 @@ class Parser {
                            long n = std::stol(s.text, &used);
                            if (used != s.text.size() || n < 1 || n > 100000) throw std::invalid_argument("");
                            g.settings.max_frames_in_flight = static_cast<std::size_t>(n);
+                         } else if (key == "control_nice") {
+                           long n = std::stol(s.text, &used);
+                           if (used != s.text.size() || n < -20 || n > 0) throw std::invalid_argument("");
+                           g.settings.control_nice = static_cast<int>(n);
                          } else {
                            double sec = std::stod(s.text, &used);
                            if (used != s.text.size() || sec <= 0 || sec > 3600) throw std::invalid_argument("");
@@ -487,7 +491,9 @@ class Parser {
                          }
                        } catch (const std::exception&) {
                          diags_.error(s.where, "settings." + key + ": '" + s.text + "' is not valid",
-                                      key == "max_frames_in_flight" ? "an integer from 1 to 100000" : "seconds, a number above 0 (e.g. 5 or 0.5)");
+                                      key == "max_frames_in_flight" ? "an integer from 1 to 100000"
+                                      : key == "control_nice"       ? "a nice value from -20 (most ahead) to 0 (leave the threads as they are)"
+                                                                    : "seconds, a number above 0 (e.g. 5 or 0.5)");
                        }
                      });
       }
@@ -539,7 +545,7 @@ class Parser {
         if (auto [it, fresh] = stage_index_.emplace(s.name, g.stages.size()); !fresh)
           diags_.error(s.where, "duplicate stage name '" + s.name + "'", "first declared at " + g.stages[it->second].where.str());
         bool has_type = false;
-        for_each_key(v, file, "stage '" + key + "'", {"type", "params", "pace", "keep_alive", "doc"}, [&](const std::string& sk, const YAML::Node&, const YAML::Node& sv) {
+        for_each_key(v, file, "stage '" + key + "'", {"type", "params", "pace", "keep_alive", "control_path", "doc"}, [&](const std::string& sk, const YAML::Node&, const YAML::Node& sv) {
           if (sk == "type") {
             if (auto t = scalar(sv, file, "type")) { s.type = *t; s.type_where = at(file, sv); has_type = true; }
           } else if (sk == "params") {
@@ -557,6 +563,13 @@ class Parser {
             else if (p.text == "false") s.keep_alive = 0;
             else diags_.error(p.where, "keep_alive: '" + p.text + "' is not true or false",
                               "`false` makes a source auxiliary: the graph ends when its other sources have ended");
+          } else if (sk == "control_path") {
+            auto p = scalar_decl(sv, file, base, vars, "control_path");
+            s.control_path_where = p.where;
+            if (p.text == "true") s.control_path = true;
+            else if (p.text != "false")
+              diags_.error(p.where, "control_path: '" + p.text + "' is not true or false",
+                           "`true` runs this stage and every stage it waits for ahead of the rest (e.g. on a motor sink)");
           }
         });
         if (!has_type && v.IsMap()) diags_.error(s.where, "stage '" + key + "' has no type", "add `type: PLUGIN.TYPE` (list them with `dichflow plugins`)");

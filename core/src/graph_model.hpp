@@ -33,6 +33,10 @@ struct StageDecl {
   SourceLocation pace_where;
   int keep_alive = -1;  // sources: -1 = the spec's default (StageSpec::auxiliary), 0 = auxiliary, 1 = keeps the graph alive
   SourceLocation keep_alive_where;
+  // `control_path: true`: this stage, and every stage whose results it waits for, runs ahead of the rest of the
+  // graph (threads of their own at settings.control_nice; see docs/architecture.md, "The control path").
+  bool control_path = false;
+  SourceLocation control_path_where;
   std::string file;
 };
 
@@ -65,6 +69,7 @@ struct ConnectionDecl {
 struct GraphSettings {
   std::size_t max_frames_in_flight = 16;
   std::chrono::milliseconds drain_timeout{5000};
+  int control_nice = -10;  // nice value asked for the control path's threads; 0 leaves them as they are
 };
 
 struct GraphDecl {
