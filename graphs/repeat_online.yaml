@@ -39,7 +39,8 @@ stages:
     params: {device: "${camera}", width: "${width}", height: "${height}", fps: "${fps}"}
   steering:
     type: steering.dich          # thesis rule: v = 0.3 m/s, omega = -sign(h) * 0.1 rad/s; stops when lost or at the end
-  drive:
+  drive:                         # it and every stage it waits for run ahead of the rest (docs/architecture.md)
+    control_path: true
     type: tfrog.drive
     params: {robot: robot}
   odometry:                      # auxiliary (never ends by itself): the run ends when the camera ends
@@ -63,11 +64,13 @@ connections:
   - {from: camera.image, to: dich.image, queue: latest, capacity: 1}
   - dich.estimate -> steering.estimate
   - steering.command -> drive.command
-  - camera.image -> recorder.image
-  - steering.command -> recorder.command
+  # Side branches behind bounded queues: overloaded, they drop their oldest frames (counted in --stats) instead
+  # of holding frame slots that the camera, and so the motor commands, wait for.
+  - {from: camera.image, to: recorder.image, queue: latest, capacity: 8}
+  - {from: steering.command, to: recorder.command, queue: latest, capacity: 8}
   - odometry.odometry -> recorder.odometry
-  - dich.pairing -> report.pairing
-  - dich.shift -> report.shift
+  - {from: dich.pairing, to: report.pairing, queue: latest, capacity: 8}
+  - {from: dich.shift, to: report.shift, queue: latest, capacity: 8}
   - {from: camera.image, to: display.image, queue: latest, capacity: 1}
   - {from: dich.difference, to: difference_view.difference, queue: latest, capacity: 1}
   - {from: difference_view.image, to: difference_display.image, queue: latest, capacity: 1}

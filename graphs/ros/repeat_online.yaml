@@ -42,7 +42,8 @@ stages:
     params: {topic: "${image_topic}", transport: "${transport}"}
   steering:
     type: steering.dich
-  drive:
+  drive:                         # it and every stage it waits for run ahead of the rest (docs/architecture.md)
+    control_path: true
     type: ros.twist
     params: {topic: "${cmd_topic}", stamped: "${cmd_stamped}", max_v: "${max_v}", max_omega: "${max_omega}", command_timeout: "${command_timeout}"}
   odometry:                        # auxiliary: the run ends when the camera ends
@@ -69,11 +70,13 @@ connections:
   - {from: camera.image, to: dich.image, queue: latest, capacity: 1}
   - dich.estimate -> steering.estimate
   - steering.command -> drive.command
-  - camera.image -> recorder.image
-  - steering.command -> recorder.command
+  # Side branches behind bounded queues: overloaded, they drop their oldest frames (counted in --stats) instead
+  # of holding frame slots that the camera, and so the motor commands, wait for.
+  - {from: camera.image, to: recorder.image, queue: latest, capacity: 8}
+  - {from: steering.command, to: recorder.command, queue: latest, capacity: 8}
   - odometry.odometry -> recorder.odometry
-  - dich.pairing -> report.pairing
-  - dich.shift -> report.shift
+  - {from: dich.pairing, to: report.pairing, queue: latest, capacity: 8}
+  - {from: dich.shift, to: report.shift, queue: latest, capacity: 8}
   - dich.estimate -> localization.estimate
   - {from: dich.difference, to: difference_view.difference, queue: latest, capacity: 1}
   - {from: difference_view.image, to: difference_topic.image, queue: latest, capacity: 1}
