@@ -9,6 +9,13 @@ add_library(dichflow_core SHARED
   src/plugin_cache.cpp
   src/plugin_scanner.cpp
   src/executor.cpp
+  src/run_setup.cpp
+  src/run_dataflow.cpp
+  src/run_sources.cpp
+  src/run_background.cpp
+  src/run_control_path.cpp
+  src/run_stats.cpp
+  src/graph.cpp
   src/thread_priority.cpp
   src/engine.cpp
   src/describe.cpp
