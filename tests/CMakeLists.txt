@@ -4,7 +4,7 @@ add_subdirectory(broken_plugins)
 dichflow_add_gtest(engine_tests
   SOURCES engine/validation_test.cpp engine/executor_test.cpp engine/plugin_test.cpp engine/stop_test.cpp engine/log_test.cpp
     engine/control_path_test.cpp
-  LIBS dichflow_core dichflow_testing
+  LIBS dichflow_core dichflow_testing TBB::tbb
   LABELS engine)
 add_dependencies(engine_tests dichflow-plugin-scanner dichflow_plugin_testing broken_abi_mismatch broken_old_engine broken_no_entry
   broken_undefined_symbol broken_crash_on_load)

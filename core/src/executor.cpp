@@ -5,6 +5,7 @@
 #include <tbb/info.h>
 
 #include "run_state.hpp"
+#include "thread_priority.hpp"
 
 namespace dichflow {
 
@@ -61,6 +62,7 @@ RunResult Graph::Running::execute() {
   t0 = Clock::now();
   // Workers for both cores even though this thread only waits: TBB's default leaves one slot to the caller.
   cores = tbb::info::default_concurrency();
+  normal_nice = this_thread_nice();
   tbb::global_control workers(tbb::global_control::max_allowed_parallelism, static_cast<std::size_t>(cores) + 1);
   start_background();
 

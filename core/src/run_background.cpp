@@ -21,7 +21,7 @@ namespace {
 // so that background stages never run ahead of other processes by accident.
 class BackgroundThreads : public tbb::task_scheduler_observer {
  public:
-  explicit BackgroundThreads(tbb::task_arena& arena) : tbb::task_scheduler_observer(arena), nice_(this_thread_nice()) {
+  BackgroundThreads(tbb::task_arena& arena, int nice) : tbb::task_scheduler_observer(arena), nice_(nice) {
     pthread_getname_np(pthread_self(), name_, sizeof name_);
     observe(true);
   }
@@ -41,7 +41,7 @@ class BackgroundThreads : public tbb::task_scheduler_observer {
 }  // namespace
 
 struct Graph::Running::Background {
-  explicit Background(int cores) : arena(cores, 0), threads(arena) {}
+  Background(int cores, int normal_nice) : arena(cores, 0), threads(arena, normal_nice) {}
   tbb::task_arena arena;
   BackgroundThreads threads;
   // Declared after the graph so that they are destroyed before it: each function_node unlinks itself from the
@@ -52,7 +52,7 @@ struct Graph::Running::Background {
 
 void Graph::Running::BackgroundDeleter::operator()(Background* b) const { delete b; }
 
-void Graph::Running::start_background() { background.reset(new Background(cores)); }
+void Graph::Running::start_background() { background.reset(new Background(cores, normal_nice)); }
 
 void Graph::Running::make_background_nodes() {
   background->nodes.resize(stages.size());

@@ -2,7 +2,9 @@
 // own (lanes) at settings.control_nice, not on the TBB workers that background stages may all hold.
 #include <pthread.h>
 #include <tbb/task_arena.h>
+#include <tbb/task_scheduler_observer.h>
 
+#include <optional>
 #include <system_error>
 
 #include "dichflow/log.hpp"
@@ -10,6 +12,32 @@
 #include "thread_priority.hpp"
 
 namespace dichflow {
+
+namespace {
+
+// A TBB worker helping a control-path stage (the pairing's parallel_for) works at the control path's priority
+// while it is in the stage's arena, and at the normal one again when it leaves: otherwise the stage would wait
+// for a helper that other processes preempt. Without the privilege the helper just stays at the normal priority
+// (the lane has warned).
+class ControlHelpers : public tbb::task_scheduler_observer {
+ public:
+  ControlHelpers(tbb::task_arena& arena, int control_nice, int normal_nice)
+      : tbb::task_scheduler_observer(arena), control_nice_(control_nice), normal_nice_(normal_nice) {
+    observe(true);
+  }
+  ~ControlHelpers() override { observe(false); }
+  void on_scheduler_entry(bool worker) override {
+    if (worker) (void)set_this_thread_nice(control_nice_);
+  }
+  void on_scheduler_exit(bool worker) override {
+    if (worker) (void)set_this_thread_nice(normal_nice_);
+  }
+
+ private:
+  const int control_nice_, normal_nice_;
+};
+
+}  // namespace
 
 // Marks the control path: the stages marked in the graph and, upstream, every stage whose results a marked
 // stage waits for (joined inputs; a sampled input or a back edge is not waited for). Stages are in
@@ -62,6 +90,8 @@ void Graph::Running::lane_loop(StageRt& s) {
   name_control_thread(s);
   // TBB workers help this arena before the normal-priority one of the background stages.
   tbb::task_arena arena(cores, 1, tbb::task_arena::priority::high);
+  std::optional<ControlHelpers> helpers;
+  if (g.decl.settings.control_nice != 0) helpers.emplace(arena, g.decl.settings.control_nice, normal_nice);
   StageRt::Lane& lane = *s.lane;
   for (;;) {
     {

@@ -217,6 +217,7 @@ struct Graph::Running {
   std::atomic<std::uint64_t> frames{0};
   Clock::time_point t0;
   int cores = 1;
+  int normal_nice = 0;  // the engine thread's: what background threads, and control helpers leaving, get
   std::atomic<bool> priority_warned{false};
   bool abandoned = false;  // a stage never returned: the TBB graph cannot be destroyed safely
   bool drain_failure_only = false;  // the run failed only because the drain timed out

@@ -15,6 +15,10 @@
 #include <string>
 #include <thread>
 
+#include <tbb/global_control.h>
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
 #include "dichflow/msgs/robot.hpp"
 #include "dichflow/testing.hpp"
 
@@ -151,6 +155,51 @@ connections:
       EXPECT_GT(c.dropped, 0u) << "the slow side branch drops its oldest frames\n" << r.stats_table();
     }
   }
+}
+
+// A control-path stage that runs a TBB parallel_for inside process() and notes the nice value of every thread
+// that ran a piece of it.
+class ParallelProbe : public dichflow::Stage {
+ public:
+  static inline std::mutex mu;
+  static inline std::map<pid_t, int> nice_by_thread;
+  void process(ProcessContext&) override {
+    tbb::parallel_for(0, 64, [](int) {
+      const ThreadSeen t = this_thread();
+      {
+        std::lock_guard lk(mu);
+        nice_by_thread[static_cast<pid_t>(syscall(SYS_gettid))] = t.nice;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    }, tbb::simple_partitioner());
+  }
+};
+
+TEST(ControlPath, TbbWorkersHelpingAControlStageWorkAtItsPriority) {
+  if (geteuid() != 0) GTEST_SKIP() << "needs the privilege to raise threads to nice -10 (root)";
+  GraphHarness h;
+  StageSpec k("t.parallel_probe", "a parallel_for per frame");
+  k.sink().input<Scalar>("value", "in").factory<ParallelProbe>();
+  h.engine().add_stage(k);
+  add_probes(h);
+  // TBB's workers started now, from this thread at the normal priority (a new thread inherits its creator's),
+  // as in a process that used TBB before the run.
+  const int workers = static_cast<int>(std::thread::hardware_concurrency());
+  tbb::global_control limit(tbb::global_control::max_allowed_parallelism, workers + 1);
+  tbb::task_arena all_workers(workers + 1);
+  all_workers.execute([] {
+    tbb::parallel_for(0, 64, [](int) { std::this_thread::sleep_for(std::chrono::milliseconds(2)); }, tbb::simple_partitioner());
+  });
+  ParallelProbe::nice_by_thread.clear();
+  seen.clear();
+  auto r = h.run_string("stages:\n  c: {type: test.counter, params: {count: 10}}\n  drive: {type: t.parallel_probe, control_path: true}\n"
+                        "  view: {type: t.probe_sink}\nconnections: [c.value -> drive.value, c.value -> view.value]\n");
+  ASSERT_TRUE(r.ok()) << r.error;
+  std::lock_guard lk(ParallelProbe::mu);
+  if (ParallelProbe::nice_by_thread.size() < 2) GTEST_SKIP() << "no TBB worker joined the parallel_for (a busy machine)";
+  for (auto& [tid, nice] : ParallelProbe::nice_by_thread) EXPECT_EQ(nice, -10) << "thread " << tid;
+  std::lock_guard lk2(seen_mu);
+  EXPECT_EQ(seen["view"].nice, 0) << "a worker back in the background arena has the normal priority again";
 }
 
 // Drops CAP_SYS_NICE from the calling thread's effective capabilities (Linux keeps them per thread, and a thread
