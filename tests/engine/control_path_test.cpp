@@ -251,6 +251,29 @@ TEST(ControlPath, NiceZeroLeavesTheThreadsAsTheyAre) {
   EXPECT_EQ(seen["drive"].name.rfind("ctl:", 0), 0u) << seen["drive"].name;
 }
 
+TEST(ControlPath, AStuckControlStageIsReportedAfterTheDrainTimeoutAndItsThreadLeftToReturn) {
+  GraphHarness h;
+  add_probes(h);
+  seen.clear();
+  auto g = h.engine().load_string(R"(
+stages:
+  c: {type: test.counter, params: {count: 0, period: 0.01}}
+  stuck: {type: t.probe, params: {sleep_ms: 2000}}
+  drive: {type: t.probe_sink, control_path: true}
+connections: [c.value -> stuck.value, stuck.value -> drive.value]
+)");
+  dichflow::RunOptions o;
+  o.drain_timeout = std::chrono::milliseconds(300);
+  dichflow::RunResult r;
+  std::thread t([&] { r = g.run(o); });
+  while (!on_control_thread("stuck")) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  g.stop();
+  t.join();  // returns, although the stage's lane is still inside process()
+  EXPECT_TRUE(r.drain_timed_out);
+  EXPECT_NE(r.error.find("stages still busy: stuck"), std::string::npos) << r.error;
+  std::this_thread::sleep_for(std::chrono::milliseconds(2200));  // let the abandoned stage return
+}
+
 std::string load_error(const std::string& yaml) {
   GraphHarness h;
   add_probes(h);
