@@ -9,15 +9,18 @@
 #              the machine), started before the run and stopped after it
 #   --runs R   runs (default 3)
 #   --build D  build directory (default build)
-# Other arguments go to `dichflow run`: `--set ypspur_library=.../libypspur.so --set msq_key=K` for a real
-# ypspur-coordinator, `--set control_path=false` (the control path on the TBB workers with the rest, as before it
+#   --coordinator PREFIX  a real ypspur-coordinator (PREFIX/bin/ypspur-coordinator and PREFIX/lib/libypspur.so, e.g.
+#              the one the `real` tests build: ~/.cache/dichflow/ypspur-1.23.4/ypspur-*), started --without-device
+#              (a simulated robot) on a message-queue key of its own for the runs and stopped after them
+# Other arguments go to `dichflow run`: `--set control_path=false` (the control path on the TBB workers with the rest, as before it
 # had threads of its own) or `--set control_nice=0` (its own threads, not raised) to compare.
-#   scripts/bench-latency.sh [--load N] [--runs R] [--build DIR] [dichflow run arguments...]
+#   scripts/bench-latency.sh [--load N] [--runs R] [--build DIR] [--coordinator PREFIX] [dichflow run arguments...]
 set -euo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
 load=0
 runs=3
 build=""
+coordinator_prefix=""
 extra=()
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -26,7 +29,8 @@ while [ $# -gt 0 ]; do
     --runs) runs="${2:?--runs needs a number, e.g. 3}"; shift 2 ;;
     --runs=*) runs="${1#--runs=}"; shift ;;
     --build) build="${2:?--build needs a directory}"; shift 2 ;;
-    -h|--help) sed -n '2,16p' "${BASH_SOURCE[0]}"; exit 0 ;;
+    --coordinator) coordinator_prefix="${2:?--coordinator needs the YP-Spur install prefix}"; shift 2 ;;
+    -h|--help) sed -n '2,19p' "${BASH_SOURCE[0]}"; exit 0 ;;
     *) extra+=("$1"); shift ;;
   esac
 done
@@ -34,10 +38,16 @@ done
 [[ "$runs" =~ ^[1-9][0-9]*$ ]] || { echo "bench-latency: --runs must be a positive number, not '$runs'" >&2; exit 2; }
 build_dir="$(build_dir_of "$build")"
 dichflow="$build_dir/bin/dichflow"
-standin="$build_dir/ypspur-standin/libypspur.so"
-for f in "$dichflow" "$standin"; do
+library="$build_dir/ypspur-standin/libypspur.so"
+for f in "$dichflow" "$library"; do
   [ -e "$f" ] || { echo "bench-latency: $f is missing: build first (ninja -C $build_dir)" >&2; exit 1; }
 done
+if [ -n "$coordinator_prefix" ]; then
+  for f in "$coordinator_prefix/bin/ypspur-coordinator" "$coordinator_prefix/lib/libypspur.so"; do
+    [ -e "$f" ] || { echo "bench-latency: --coordinator $coordinator_prefix: $f is missing" >&2; exit 1; }
+  done
+  library="$coordinator_prefix/lib/libypspur.so"
+fi
 bench="$here/out/bench"
 bash "$here/scripts/sim-pair.sh" "$dichflow" "$bench"
 out="$(mktemp -d)"
@@ -49,10 +59,34 @@ stop_spinners() {
   for pid in "${spinners[@]}"; do wait "$pid" 2> /dev/null || true; done
   spinners=()
 }
-trap 'stop_spinners; rm -rf "$out"' EXIT
+coordinator=""
+stop_coordinator() {
+  [ -n "$coordinator" ] || return 0
+  kill -INT "$coordinator" 2> /dev/null || true
+  wait "$coordinator" 2> /dev/null || true
+  coordinator=""
+}
+trap 'stop_spinners; stop_coordinator; rm -rf "$out"' EXIT
 trap 'exit 130' INT TERM
 
 loadavg() { cut -d' ' -f1 /proc/loadavg; }
+if [ -n "$coordinator_prefix" ]; then
+  # A simulated robot with perfect tracking (the `real` tests' parameters), on a key no queue uses yet.
+  printf '%s\n' "VERSION 4" "COUNT_REV 2000" "VOLT 24" "CYCLE 0.001" "GEAR 20" "MOTOR_R 1.0" "MOTOR_TC 0.03" \
+    "MOTOR_VC 300" "TORQUE_FINENESS 0.0001" "TORQUE_MAX 2.0" "TORQUE_LIMIT 2.0" "RADIUS 0.08" "TREAD 0.32" \
+    "CONTROL_CYCLE 0.005" "MAX_VEL 1.0" "MAX_W 3.0" "MAX_ACC_V 1.0" "MAX_ACC_W 3.0" "MAX_CENTRI_ACC 2.0" "L_C1 0.01" \
+    "L_K1 400" "L_K2 200" "L_K3 100" "L_DIST 0.5" "GAIN_KP 30" "GAIN_KI 300" "INTEGRAL_MAX 0.05" "MASS 20" \
+    "MOMENT_INERTIA 0.5" "MOTOR_M_INERTIA 0.00001" "TIRE_M_INERTIA 0.001" > "$out/robot.param"
+  key=$((30000 + $$ % 10000))
+  while ipcs -q | grep -qi "0x$(printf %08x "$key") "; do key=$((key + 1)); done
+  "$coordinator_prefix/bin/ypspur-coordinator" --without-device -p "$out/robot.param" --msq-key "$key" > "$out/coordinator.log" 2>&1 &
+  coordinator=$!
+  for ((i = 0; i < 50; i++)); do ipcs -q | grep -qi "0x$(printf %08x "$key") " && break; sleep 0.1; done
+  ipcs -q | grep -qi "0x$(printf %08x "$key") " ||
+    { cat "$out/coordinator.log" >&2; echo "bench-latency: ypspur-coordinator did not start (its output above)" >&2; exit 1; }
+  extra+=(--set msq_key="$key")
+  echo "== ypspur-coordinator --without-device (pid $coordinator, message-queue key $key)"
+fi
 cpu="$(sed -n 's/^model name[[:space:]]*: //p' /proc/cpuinfo | head -1)"
 echo "== $(nproc) cores ($cpu), $(uptime | sed 's/^ *//'), $load busy processes beside each run, $runs runs"
 p99s=()
@@ -64,7 +98,7 @@ for ((run = 1; run <= runs; run++)); do
   [ "$load" -eq 0 ] || sleep 2  # let the spinners take their share before the first frame
   before="$(loadavg)"
   if ! "$dichflow" run "$here/graphs/bench/online_latency.yaml" --set teach="$bench/teach" --set repeat="$bench/repeat" \
-      --set record="$out/record" --set output="$out/report" --set ypspur_library="$standin" --stats --log-level warn \
+      --set record="$out/record" --set output="$out/report" --set ypspur_library="$library" --stats --log-level warn \
       "${extra[@]}" > "$out/stdout" 2> "$out/stderr"; then
     stop_spinners
     tail -20 "$out/stderr" >&2
