@@ -1,25 +1,8 @@
 # The engine library (libdichflow) and the SDK headers plugin authors compile against.
 configure_file(include/dichflow/version.hpp.in "${CMAKE_CURRENT_BINARY_DIR}/include/dichflow/version.hpp" @ONLY)
 
-add_library(dichflow_core SHARED
-  src/diagnostics.cpp
-  src/graph_loader.cpp
-  src/resolve.cpp
-  src/registry.cpp
-  src/plugin_cache.cpp
-  src/plugin_scanner.cpp
-  src/executor.cpp
-  src/run_setup.cpp
-  src/run_dataflow.cpp
-  src/run_sources.cpp
-  src/run_background.cpp
-  src/run_control_path.cpp
-  src/run_stats.cpp
-  src/graph.cpp
-  src/thread_priority.cpp
-  src/engine.cpp
-  src/describe.cpp
-  src/log.cpp)
+include(sources.cmake)  # DICHFLOW_CORE_SOURCES (the fuzz build compiles the same list)
+add_library(dichflow_core SHARED ${DICHFLOW_CORE_SOURCES})
 add_library(dichflow::core ALIAS dichflow_core)
 set_target_properties(dichflow_core PROPERTIES
   OUTPUT_NAME dichflow

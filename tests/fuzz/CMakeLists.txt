@@ -11,10 +11,8 @@ find_package(Threads REQUIRED)
 set(core "${CMAKE_CURRENT_SOURCE_DIR}/../../core")
 configure_file("${core}/include/dichflow/version.hpp.in" "${CMAKE_BINARY_DIR}/include/dichflow/version.hpp" @ONLY)
 
-add_executable(graph_loader_fuzz graph_loader_fuzz.cpp
-  ${core}/src/diagnostics.cpp ${core}/src/graph_loader.cpp ${core}/src/resolve.cpp ${core}/src/registry.cpp
-  ${core}/src/executor.cpp ${core}/src/engine.cpp ${core}/src/describe.cpp ${core}/src/log.cpp
-  ${core}/src/plugin_cache.cpp ${core}/src/plugin_scanner.cpp)
+include("${core}/sources.cmake")
+add_executable(graph_loader_fuzz graph_loader_fuzz.cpp ${DICHFLOW_CORE_SOURCES})
 target_include_directories(graph_loader_fuzz PRIVATE ${core}/include ${core}/src ${CMAKE_BINARY_DIR}/include)
 target_compile_options(graph_loader_fuzz PRIVATE -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined)
 target_link_options(graph_loader_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
