@@ -14,6 +14,7 @@ variables:
   repeat: ${cwd}/records/repeat
   record: ${cwd}/out/online-latency/record   # this run, recorded (overwritten)
   output: ${cwd}/out/online-latency/report   # its report
+  storage: raw           # the recording's frames as raw (0.92 MB per 640x480 colour frame) or zstd (x1.1-2.4 smaller for ~1 ms more CPU a frame)
   ypspur_library: ""
   msq_key: 28741
   control_path: true     # false: the drive's path runs on the TBB workers with the side branches, to compare
@@ -44,7 +45,7 @@ stages:
     params: {robot: robot}
   recorder:
     type: record.writer
-    params: {path: "${record}", overwrite: true, fps: 30}
+    params: {path: "${record}", overwrite: true, fps: 30, storage: "${storage}"}
   report:
     type: dich.report
     params: {memory: teach_memory, output: "${output}", title: online-latency}

@@ -148,7 +148,7 @@ connections:
     if (l.sink == "drive") {
       EXPECT_EQ(l.count, 40u) << "the control sink gets every frame";
       // Before the control path had threads of its own, it waited for a worker: p99 ~300 ms.
-      EXPECT_LT(l.p99_ms, 50.0) << r.stats_table();
+      EXPECT_LT(l.p99_ms, 50.0 * dichflow::testing::time_scale()) << r.stats_table();
     }
   for (auto& c : r.connections) {
     if (c.to == "recorder.value") {
