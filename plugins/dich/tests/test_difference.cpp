@@ -4,11 +4,13 @@
 #include <opencv2/core.hpp>
 
 #include <cmath>
+#include <functional>
 #include <random>
 
 #include <opencv2/imgproc.hpp>
 
 #include "dich/difference_image.hpp"
+#include "dich/teach_memory.hpp"
 
 using namespace dich;
 
@@ -217,6 +219,188 @@ TEST(DifferenceImage, ContrastNormalisationUndoesEq51) {
   bad.contrast_sd = -1;
   EXPECT_THROW(bad.validate(), ParameterError);
   EXPECT_NE(on.describe(), off.describe());  // another teach cache
+}
+
+// Issue 11, "contrast 0.8": the relative contrast match. The teach memory knows the teach's contrast (the median
+// sd / mean of its J's last frames); a repeat of clearly lower contrast is stretched back to it, and gets (nearly)
+// the teach's J's, while a repeat of about the teach's contrast is left bit-identical.
+TEST(ContrastMatch, LowContrastRepeatGetsTheTeachsJsAndAnEqualContrastRepeatIsUntouched) {
+  std::mt19937 rng(11);
+  std::vector<cv::Mat> colour{random_frame(rng, 160, 120)};
+  for (int i = 0; i < 12; ++i) colour.push_back(perturb(rng, colour.back()));
+  std::vector<cv::Mat> frames;
+  for (const cv::Mat& f : colour) frames.push_back(luminance(f));
+  DifferenceParams p;
+  p.tau = 2;
+  // Eq. 5.1 at c: I' = I - c (I - mean), what extremis.contrast does to the repeat.
+  auto eq51 = [](const cv::Mat& f, double c) {
+    cv::Mat out;
+    f.convertTo(out, CV_8U, 1.0 - c, c * cv::mean(f)[0]);
+    return out;
+  };
+  auto gain = [](const cv::Mat& f, double g) {
+    cv::Mat out;
+    f.convertTo(out, CV_8U, g);
+    return out;
+  };
+  // The J's of a stream of frames, each one transformed by `degrade`, with or without the contrast match.
+  auto js = [&](const std::function<cv::Mat(const cv::Mat&)>& degrade, const ContrastMatchParams* match, double teach_contrast,
+                std::vector<double>* gains = nullptr) {
+    DifferenceImageBuilder b(p);
+    if (match) b.match_contrast(*match, teach_contrast);
+    std::vector<DifferenceImage> out;
+    for (size_t i = 0; i < frames.size(); ++i)
+      if (auto J = b.push(degrade(frames[i]), i, 0.0)) {
+        out.push_back(*J);
+        if (gains) gains->push_back(b.contrast_gain());
+      }
+    return out;
+  };
+  // How far J's are from reference J's, relative to the reference's changes.
+  auto differing = [](const std::vector<DifferenceImage>& got, const std::vector<DifferenceImage>& ref) {
+    double d = 0, total = 0;
+    for (size_t k = 0; k < got.size(); ++k) {
+      d += cv::norm(got[k].image, ref[k].image, cv::NORM_L1);
+      total += cv::norm(ref[k].image, cv::NORM_L1);
+    }
+    return d / std::max(total, 1.0);
+  };
+  auto identical = [](const std::vector<DifferenceImage>& a, const std::vector<DifferenceImage>& b) {
+    if (a.size() != b.size()) return false;
+    for (size_t k = 0; k < a.size(); ++k)
+      if (cv::norm(a[k].image, b[k].image, cv::NORM_INF) != 0) return false;
+    return true;
+  };
+  auto as_is = [](const cv::Mat& f) { return f; };
+
+  // The teach: its J's carry the luminance statistics of their last frames, and the teach memory their median.
+  const std::vector<DifferenceImage> teach = js(as_is, nullptr, 0.0);
+  ASSERT_EQ(teach.size(), 6u);
+  cv::Scalar m, sd;
+  cv::meanStdDev(frames.back(), m, sd);
+  EXPECT_DOUBLE_EQ(teach.back().luminance_sd, sd[0]);
+  EXPECT_DOUBLE_EQ(teach.back().luminance_mean, m[0]);
+  const auto memory = TeachMemory::from_images(teach, p);
+  const double teach_contrast = memory->contrast();
+  EXPECT_NEAR(teach_contrast, sd[0] / (m[0] + p.log_offset), 0.05 * teach_contrast);
+  EXPECT_DOUBLE_EQ(memory->info(5).luminance_sd, static_cast<float>(teach.back().luminance_sd));
+
+  ContrastMatchParams on;
+  on.enabled = true;
+  on.frames = 3;
+  // A repeat at a fifth of the teach's contrast (Eq. 5.1, c = 0.8): unmatched, its J's lose most changes; matched,
+  // every J (from the first on) is close to the teach's.
+  auto faded = [&](const cv::Mat& f) { return eq51(f, 0.8); };
+  std::vector<double> gains;
+  const auto low = js(faded, nullptr, 0.0), matched = js(faded, &on, teach_contrast, &gains);
+  const double without = differing(low, teach), with = differing(matched, teach);
+  std::printf("J difference of the c = 0.8 repeat from the teach: %.3f unmatched, %.3f matched\n", without, with);
+  EXPECT_GT(without, 0.5);
+  EXPECT_LT(with, without / 2);
+  EXPECT_LT(with, 0.35);  // the rounding of the compressed frames is stretched too (0.20 here)
+  // About 1 / (1 - c) = 5: the teach's median contrast over the repeat's median of its last 3 frames.
+  for (double g : gains) EXPECT_TRUE(g > 3.5 && g < 7.0) << g;
+
+  // Repeats of about the teach's contrast: the same frames, and a darker copy (a gain keeps sd / mean, as it keeps
+  // the log ratio). The match leaves them bit-identical.
+  EXPECT_TRUE(identical(js(as_is, &on, teach_contrast), teach));
+  auto darker = [&](const cv::Mat& f) { return gain(f, 0.7); };
+  gains.clear();
+  EXPECT_TRUE(identical(js(darker, &on, teach_contrast, &gains), js(darker, nullptr, 0.0)));
+  for (double g : gains) EXPECT_EQ(g, 1.0);
+  // Off, or without a teach contrast: nothing happens.
+  ContrastMatchParams off = on;
+  off.enabled = false;
+  EXPECT_TRUE(identical(js(faded, &off, teach_contrast), low));
+  EXPECT_TRUE(identical(js(faded, &on, 0.0), low));
+
+  // A repeat that fades from frame 6 on: its J's are the teach's before (J_0, J_1: frames 0..4), J_2 (frames 4..6,
+  // its gain decided at frame 5) is not stretched, and from J_3 on (frames 6..8, decided at frame 7: 2 of the last
+  // 3 faded) they are close to the teach's again. J_3's first frame was differenced unstretched as J_2's last:
+  // it is stretched again from its own luminance, so no J mixes two gains.
+  auto fading = [&](const cv::Mat& f) {
+    const auto i = &f - frames.data();
+    return i >= 6 ? eq51(f, 0.8) : f;
+  };
+  gains.clear();
+  const auto part = js(fading, &on, teach_contrast, &gains);
+  ASSERT_EQ(part.size(), 6u);
+  for (size_t k = 0; k < 2; ++k) EXPECT_EQ(cv::norm(part[k].image, teach[k].image, cv::NORM_INF), 0) << "J " << k;
+  EXPECT_EQ(gains[2], 1.0);
+  for (size_t k = 3; k < 6; ++k) {
+    EXPECT_GT(gains[k], 3.5) << "J " << k;
+    EXPECT_LT(differing({part[k]}, {teach[k]}), 0.35) << "J " << k;
+  }
+}
+
+TEST(ContrastMatch, OneDarkFrameDoesNotSwitchItAndTheGainIsCapped) {
+  ContrastMatchParams p;
+  p.enabled = true;
+  p.frames = 5;
+  p.ratio = 0.5;
+  p.max_gain = 4.0;
+  ContrastMatcher m(p, 0.4);
+  EXPECT_EQ(m.gain(), 1.0);  // nothing seen yet
+  for (int i = 0; i < 5; ++i) m.observe(0.38);
+  EXPECT_EQ(m.gain(), 1.0);
+  m.observe(0.02);  // one dark frame
+  m.observe(0.03);  // and another: still the minority of the last 5
+  EXPECT_DOUBLE_EQ(m.repeat_contrast(), 0.38);
+  EXPECT_EQ(m.gain(), 1.0);
+  m.observe(0.08);  // now 3 of 5 are low
+  EXPECT_DOUBLE_EQ(m.repeat_contrast(), 0.08);
+  EXPECT_DOUBLE_EQ(m.gain(), 4.0);  // 0.4 / 0.08 = 5, capped
+  for (int i = 0; i < 5; ++i) m.observe(0.16);
+  EXPECT_DOUBLE_EQ(m.gain(), 2.5);
+  for (int i = 0; i < 3; ++i) m.observe(0.2);  // exactly ratio x the teach's: not clearly lower
+  EXPECT_EQ(m.gain(), 1.0);
+  m.reset();
+  EXPECT_EQ(m.repeat_contrast(), 0.0);
+  EXPECT_EQ(m.gain(), 1.0);
+  // Flat or black frames: nothing to stretch.
+  for (int i = 0; i < 5; ++i) m.observe(0.0);
+  EXPECT_EQ(m.gain(), 1.0);
+  // The statistic: a gain leaves it, Eq. 5.1 scales it.
+  EXPECT_DOUBLE_EQ(relative_contrast(99.0, 40.0, 1.0), 0.4);
+  EXPECT_DOUBLE_EQ(relative_contrast(99.0, 0.0, 1.0), 0.0);
+  EXPECT_DOUBLE_EQ(relative_contrast(0.0, 0.0, 0.0), 0.0);
+  // stretch_contrast about the mean.
+  cv::Mat f(1, 4, CV_8UC1);
+  f.at<std::uint8_t>(0) = 90, f.at<std::uint8_t>(1) = 110, f.at<std::uint8_t>(2) = 100, f.at<std::uint8_t>(3) = 100;
+  cv::Mat g;
+  stretch_contrast(f, 3.0, g);
+  EXPECT_EQ(g.at<std::uint8_t>(0), 70);
+  EXPECT_EQ(g.at<std::uint8_t>(1), 130);
+  EXPECT_EQ(g.at<std::uint8_t>(2), 100);
+  stretch_contrast(f, 1.0, g);
+  EXPECT_EQ(cv::norm(f, g, cv::NORM_INF), 0);
+}
+
+TEST(ContrastMatch, BadParametersAreRefusedNamingTheField) {
+  auto message = [](const ContrastMatchParams& p) {
+    try {
+      p.validate();
+    } catch (const ParameterError& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  ContrastMatchParams p;
+  EXPECT_EQ(message(p), "");
+  p.ratio = 0;
+  EXPECT_NE(message(p).find("ContrastMatchParams.ratio must be in (0, 1]"), std::string::npos) << message(p);
+  p = {};
+  p.ratio = 1.5;
+  EXPECT_THROW(p.validate(), ParameterError);
+  p = {};
+  p.max_gain = 0.5;
+  EXPECT_NE(message(p).find("ContrastMatchParams.max_gain"), std::string::npos);
+  p = {};
+  p.frames = 0;
+  EXPECT_NE(message(p).find("ContrastMatchParams.frames"), std::string::npos);
+  EXPECT_THROW(ContrastMatcher(p, 0.3), ParameterError);
+  DifferenceImageBuilder b{DifferenceParams{}};
+  EXPECT_THROW(b.match_contrast(p, 0.3), ParameterError);
 }
 
 TEST(DifferenceImage, RejectsBadInputAndParameters) {

@@ -268,7 +268,7 @@ TEST(TeachMemory, ADamagedCacheIsNeverUsed) {
     EXPECT_THROW((void)m->appearance(4), Error);
   }
   flip(images - (10 - 5) * coarse_bytes - 20);
-  // The entry table (10 entries of 56 bytes, 64-aligned, just before the coarse descriptors), then the key.
+  // The entry table (10 entries of 64 bytes, 64-aligned, just before the coarse descriptors), then the key.
   for (const long offset : {images - 10 * coarse_bytes - 512 + 20, 200L}) {
     flip(offset);
     auto m = TeachMemory::open(seq, p, TeachMemoryOptions{dir});

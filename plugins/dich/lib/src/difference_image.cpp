@@ -137,17 +137,80 @@ DifferenceImageBuilder::DifferenceImageBuilder(const DifferenceParams& params) :
   table_ = threshold_table(params_);
 }
 
-// In place: v' = mean + (v - mean) * gain, rounded and clamped, through a 256-entry table (the mean is kept: the
-// log ratio of Eq. 3.1 depends on the level).
-static void normalise_contrast(cv::Mat& lum, double sd_target) {
+namespace {
+
+// v' = mean + (v - mean) * gain, rounded and clamped, through a 256-entry table (the mean is kept: the log ratio
+// of Eq. 3.1 depends on the level). In place when out is lum.
+void stretch_about(const cv::Mat& lum, double mean, double gain, cv::Mat& out) {
+  cv::Mat table(1, 256, CV_8UC1);
+  for (int v = 0; v < 256; ++v)
+    table.at<std::uint8_t>(v) = cv::saturate_cast<std::uint8_t>(std::lround(mean + (v - mean) * gain));
+  cv::LUT(lum, table, out);
+}
+
+// In place: the frame stretched to sd_target about its own mean (DifferenceParams::contrast_sd).
+void normalise_contrast(cv::Mat& lum, double sd_target) {
   cv::Scalar mean, sd;
   cv::meanStdDev(lum, mean, sd);
   // Stretch only: a frame of at least this contrast is left as it is (a flat frame: nothing to stretch).
   const double gain = sd[0] > 0.5 ? std::max(1.0, sd_target / sd[0]) : 1.0;
-  cv::Mat table(1, 256, CV_8UC1);
-  for (int v = 0; v < 256; ++v)
-    table.at<std::uint8_t>(v) = cv::saturate_cast<std::uint8_t>(std::lround(mean[0] + (v - mean[0]) * gain));
-  cv::LUT(lum, table, lum);
+  stretch_about(lum, mean[0], gain, lum);
+}
+
+}  // namespace
+
+void stretch_contrast(const cv::Mat& lum, double gain, cv::Mat& out) {
+  if (lum.type() != CV_8UC1) throw InputError("stretch_contrast: the luminance must be CV_8UC1");
+  if (!(gain > 0.0) || !std::isfinite(gain)) throw InputError("stretch_contrast: the gain must be finite and > 0");
+  if (gain == 1.0) {
+    if (out.data != lum.data) lum.copyTo(out);
+    return;
+  }
+  stretch_about(lum, cv::mean(lum)[0], gain, out);
+}
+
+double relative_contrast(double mean, double sd, double log_offset) {
+  const double level = mean + log_offset;
+  if (!(sd > 0.0) || !(level >= 1.0) || !std::isfinite(sd) || !std::isfinite(level)) return 0.0;
+  return sd / level;
+}
+
+ContrastMatcher::ContrastMatcher(const ContrastMatchParams& params, double teach_contrast)
+    : params_(params), teach_(std::isfinite(teach_contrast) && teach_contrast > 0.0 ? teach_contrast : 0.0) {
+  params_.validate();
+  window_.reserve(static_cast<size_t>(params_.frames));
+}
+
+void ContrastMatcher::observe(double frame_contrast) {
+  if (!std::isfinite(frame_contrast)) return;
+  if (window_.size() < static_cast<size_t>(params_.frames)) {
+    window_.push_back(frame_contrast);
+  } else {
+    window_[next_] = frame_contrast;
+    next_ = (next_ + 1) % window_.size();
+  }
+}
+
+double ContrastMatcher::repeat_contrast() const {
+  if (window_.empty()) return 0.0;
+  std::vector<double> v = window_;
+  const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
+  std::nth_element(v.begin(), mid, v.end());
+  if (v.size() % 2 == 1) return *mid;
+  return 0.5 * (*mid + *std::max_element(v.begin(), mid));  // the mean of the two middle ones
+}
+
+double ContrastMatcher::gain() const {
+  if (!params_.enabled || teach_ <= 0.0 || window_.empty()) return 1.0;
+  const double s = repeat_contrast();
+  if (s <= 0.0) return 1.0;  // flat or black frames (a covered lens): nothing to stretch
+  if (s >= params_.ratio * teach_) return 1.0;
+  return std::min(teach_ / s, params_.max_gain);
+}
+
+void ContrastMatcher::reset() {
+  window_.clear();
+  next_ = 0;
 }
 
 cv::Mat appearance_thumbnail(const cv::Mat& frame) {
@@ -179,12 +242,38 @@ void appearance_descriptor(const cv::Mat& thumbnail, float* out) {
       out[y * kAppearanceWidth + x] = static_cast<float>((thumbnail.at<std::uint8_t>(y, x) - mean) * inv);
 }
 
+void DifferenceImageBuilder::match_contrast(const ContrastMatchParams& params, double teach_contrast) {
+  params.validate();
+  gain_ = 1.0;
+  raw_previous_.release();
+  // Off: no matcher at all, so nothing is measured or copied and the J's are those of a builder without it.
+  if (params.enabled) matcher_.emplace(params, teach_contrast);
+  else matcher_.reset();
+}
+
 void DifferenceImageBuilder::reset() {
+  if (matcher_) matcher_->reset();
+  gain_ = 1.0;
+  raw_previous_.release();
   previous_.release();
   accumulated_.release();
   diffs_ = 0;
   next_index_ = 0;
   camera_size_ = cv::Size();
+}
+
+cv::Mat DifferenceImageBuilder::prepare(cv::Mat lum) const {
+  if (params_.blur_sigma > 0.0) {
+    cv::Mat blurred;  // a new buffer, so the caller's frame is never aliased
+    cv::GaussianBlur(lum, blurred, cv::Size(0, 0), params_.blur_sigma, params_.blur_sigma, cv::BORDER_REFLECT_101);
+    lum = blurred;
+  }
+  if (params_.threshold_at == ThresholdAt::j_resolution) {
+    cv::Mat small;
+    cv::resize(lum, small, cv::Size(params_.width, params_.height), 0, 0, cv::INTER_AREA);
+    lum = small;
+  }
+  return lum;
 }
 
 std::optional<DifferenceImage> DifferenceImageBuilder::push(const cv::Mat& frame, std::uint64_t camera_frame,
@@ -205,16 +294,34 @@ std::optional<DifferenceImage> DifferenceImageBuilder::push(const cv::Mat& frame
                      "x" + std::to_string(camera_size_.height) + " to " + std::to_string(lum.cols) + "x" +
                      std::to_string(lum.rows) + " mid-stream");
   }
-  if (params_.blur_sigma > 0.0) {
-    cv::Mat blurred;  // a new buffer, so the caller's frame is never aliased
-    cv::GaussianBlur(lum, blurred, cv::Size(0, 0), params_.blur_sigma, params_.blur_sigma, cv::BORDER_REFLECT_101);
-    lum = blurred;
+  // The frame's contrast as it enters the differencing: the teach memory's statistic (a J's last frame), and
+  // what the contrast match watches (every frame).
+  const bool completes = !previous_.empty() && diffs_ + 1 >= params_.tau;
+  double frame_mean = 0.0, frame_sd = 0.0;
+  if (completes || matcher_) {
+    cv::Scalar mean, sd;
+    cv::meanStdDev(lum, mean, sd);
+    frame_mean = mean[0];
+    frame_sd = sd[0];
   }
-  if (params_.threshold_at == ThresholdAt::j_resolution) {
-    cv::Mat small;
-    cv::resize(lum, small, cv::Size(params_.width, params_.height), 0, 0, cv::INTER_AREA);
-    lum = small;
+  if (matcher_) {
+    matcher_->observe(relative_contrast(frame_mean, frame_sd, params_.log_offset));
+    // The gain is decided when a J starts (its first frame, or its first difference) and kept for all its frames.
+    if (previous_.empty() || diffs_ == 0) {
+      const double g = matcher_->gain();
+      if (g != gain_ && !previous_.empty()) {
+        // The J's first frame (the last of the one before) was stretched by the old gain: again, by the new one.
+        cv::Mat first;
+        stretch_contrast(raw_previous_, g, first);
+        previous_ = prepare(first);
+      }
+      gain_ = g;
+    }
+    lum.copyTo(raw_spare_);
+    std::swap(raw_previous_, raw_spare_);
+    if (gain_ != 1.0) stretch_contrast(lum, gain_, lum);
   }
+  lum = prepare(lum);
   // Keep lum as the previous frame; the old previous buffer becomes the spare (never handed out).
   auto keep_as_previous = [&] {
     if (lum.data == spare_.data) std::swap(previous_, spare_);
@@ -251,6 +358,8 @@ std::optional<DifferenceImage> DifferenceImageBuilder::push(const cv::Mat& frame
   out.last_frame = camera_frame;
   out.last_stamp = stamp;
   out.appearance = appearance;
+  out.luminance_mean = frame_mean;
+  out.luminance_sd = frame_sd;
   accumulated_.setTo(0);
   diffs_ = 0;
   first_frame_ = camera_frame;  // the last frame of J_k is the first frame of J_{k+1}

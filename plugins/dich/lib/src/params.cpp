@@ -45,6 +45,12 @@ std::string DifferenceParams::describe() const {
   return os.str();
 }
 
+void ContrastMatchParams::validate() const {
+  if (!(ratio > 0.0 && ratio <= 1.0)) fail("ContrastMatchParams.ratio", "in (0, 1]", ratio);
+  if (!(max_gain >= 1.0 && max_gain <= 64.0)) fail("ContrastMatchParams.max_gain", "in [1, 64]", max_gain);
+  if (frames < 1 || frames > 10000) fail("ContrastMatchParams.frames", "in 1..10000", frames);
+}
+
 void AroiParams::validate() const {
   if (alpha < 1 || alpha > 63) fail("AroiParams.alpha", "in 1..63", alpha);
   if (max_count < 0) fail("AroiParams.max_count", ">= 0 (0 = no cap)", max_count);

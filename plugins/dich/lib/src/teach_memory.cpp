@@ -6,7 +6,9 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
+#include <cmath>
 #include <cstdlib>
 #include <cstdio>
 #include <cstring>
@@ -22,10 +24,12 @@ namespace {
 
 constexpr char kMagic[8] = {'D', 'I', 'C', 'H', 'T', 'M', '0', '1'};
 // Version 2 added the checks, version 3 fixed their handling of a block's last bytes, version 4 added the
-// appearance descriptor after each coarse descriptor, version 5 checks a J and its descriptors apart (a global
-// search reads every descriptor and only a few J's; one check over both read the whole file); files of other
-// versions are not read (the key text changes with the version, so they are simply not found) and are rebuilt.
-constexpr std::uint32_t kVersion = 5;
+// appearance descriptor after each coarse descriptor, version 5 checked a J and its descriptors apart (a global
+// search reads every descriptor and only a few J's; one check over both read the whole file), version 6 adds the
+// luminance mean and sd of each J's last frame to its entry (the teach's contrast, for the repeat's contrast
+// match); files of other versions are not read (the key text changes with the version, so they are simply not
+// found) and are rebuilt.
+constexpr std::uint32_t kVersion = 6;
 // Floats per teach image after its coarse descriptor: the standardised appearance thumbnail.
 constexpr size_t kAppearanceFloats = static_cast<size_t>(kAppearanceWidth) * kAppearanceHeight;
 
@@ -47,9 +51,11 @@ struct Entry {
   std::uint32_t nonzero;
   std::uint32_t image_check;       // image_check() of this J: checked on its first use
   std::uint32_t descriptor_check;  // descriptor_check() of its descriptors: checked on their first use
+  float luminance_mean;  // DifferenceImage::luminance_mean and _sd (sd 0 = not known)
+  float luminance_sd;
   std::uint32_t reserved;
 };
-static_assert(sizeof(Entry) == 56);
+static_assert(sizeof(Entry) == 64);
 
 std::uint64_t fnv1a(const std::string& s) {
   std::uint64_t h = 0xcbf29ce484222325ULL;
@@ -136,7 +142,7 @@ void seal(std::uint8_t* base, const Header& h) {
 }
 
 std::string key_text(const std::string& identity, const DifferenceParams& p, size_t frames) {
-  return "dich-teach-v5|" + identity + "|" + p.describe() + "|frames=" + std::to_string(frames);
+  return "dich-teach-v6|" + identity + "|" + p.describe() + "|frames=" + std::to_string(frames);
 }
 
 struct Layout {
@@ -181,6 +187,9 @@ Entry make_entry(const DifferenceImage& J, size_t k) {
   e.first_stamp = J.first_stamp;
   e.last_stamp = J.last_stamp;
   e.nonzero = nz;
+  const bool known = std::isfinite(J.luminance_sd) && J.luminance_sd > 0.0 && std::isfinite(J.luminance_mean);
+  e.luminance_mean = known ? static_cast<float>(J.luminance_mean) : 0.0f;
+  e.luminance_sd = known ? static_cast<float>(J.luminance_sd) : 0.0f;
   return e;
 }
 
@@ -323,6 +332,22 @@ void TeachMemory::attach(const std::uint8_t* base, size_t size) {
   coarse_ = reinterpret_cast<const float*>(base + h.coarse_offset);
   images_ = base + h.images_offset;
   verified_ = std::make_unique<std::atomic<std::uint8_t>[]>(count_);  // all 0: not checked yet
+  // The teach's contrast: the median relative contrast of the teach images' last frames where known (the entry
+  // table is checked at every open).
+  std::vector<double> rc;
+  rc.reserve(count_);
+  for (size_t k = 0; k < count_; ++k) {
+    Entry e;
+    std::memcpy(&e, entries_ + k * sizeof(Entry), sizeof e);
+    const double c = relative_contrast(e.luminance_mean, e.luminance_sd, params_.log_offset);
+    if (c > 0.0) rc.push_back(c);
+  }
+  contrast_ = 0.0;
+  if (!rc.empty()) {
+    const auto mid = rc.begin() + static_cast<std::ptrdiff_t>(rc.size() / 2);
+    std::nth_element(rc.begin(), mid, rc.end());
+    contrast_ = rc.size() % 2 == 1 ? *mid : 0.5 * (*mid + *std::max_element(rc.begin(), mid));
+  }
 }
 
 void TeachMemory::mark_all_verified() {
@@ -354,7 +379,7 @@ TeachImageInfo TeachMemory::info(size_t k) const {
   if (k >= count_) throw InputError("teach memory: info " + std::to_string(k) + " of " + std::to_string(count_));
   Entry e;
   std::memcpy(&e, entries_ + k * sizeof(Entry), sizeof e);
-  return TeachImageInfo{e.index, e.first_frame, e.last_frame, e.first_stamp, e.last_stamp, e.nonzero};
+  return TeachImageInfo{e.index, e.first_frame, e.last_frame, e.first_stamp, e.last_stamp, e.nonzero, e.luminance_mean, e.luminance_sd};
 }
 
 const float* TeachMemory::coarse(size_t k) const {

@@ -27,7 +27,17 @@ struct DifferenceImage {
   /// Appearance of last_frame: its luminance area-averaged to kAppearanceWidth x kAppearanceHeight (CV_8UC1),
   /// for the global search. Empty when not known (a J made by hand): the search then uses J alone.
   cv::Mat appearance;
+  /// Luminance mean and standard deviation (grey levels) of last_frame at camera resolution, as it entered the
+  /// differencing (after DifferenceParams::contrast_sd, before any contrast match): the teach memory's contrast
+  /// statistic (relative_contrast(), TeachMemory::contrast()). sd 0 = not known (a J made by hand).
+  double luminance_mean = 0.0;
+  double luminance_sd = 0.0;
 };
+
+/// The contrast the log ratio of Eq. 3.1 sees: sd / (mean + log_offset) of a frame's luminance. A gain (a darker
+/// or brighter image) leaves it as it is, as it leaves the log ratio; Eq. 5.1 lowers it by the factor 1 - c.
+/// 0 when nothing is known (sd <= 0) or the frame is black (mean + log_offset < 1).
+double relative_contrast(double mean, double sd, double log_offset);
 
 /// The appearance thumbnail of a luminance (or BGR) frame, as DifferenceImage::appearance.
 cv::Mat appearance_thumbnail(const cv::Mat& frame);
@@ -51,6 +61,35 @@ int area_levels_for(const DifferenceParams& params, int camera_width, int camera
 /// cell_area), computed exactly in integers (round half up), saturated to 255. A is CV_8U (sum of maps).
 cv::Mat area_sum_downscale(const cv::Mat& accumulated, int width, int height, int levels);
 
+/// The relative contrast match's decision (ContrastMatchParams): fed each repeat frame's relative_contrast(), it
+/// says by how much the frames of the next difference image are to be stretched. Plain state, no images.
+class ContrastMatcher {
+ public:
+  /// teach_contrast: the teach's (TeachMemory::contrast()); 0 or less = not known, and the match never acts.
+  /// Throws ParameterError if params are invalid.
+  ContrastMatcher(const ContrastMatchParams& params, double teach_contrast);
+  /// Adds one repeat frame's relative contrast to the window of the last params.frames (0 = a flat or black frame).
+  void observe(double frame_contrast);
+  /// The median relative contrast of the frames in the window (0 before the first).
+  double repeat_contrast() const;
+  /// 1 while the repeat is not clearly of lower contrast (repeat_contrast() >= ratio x the teach's, or nothing
+  /// known, or disabled); else min(teach's / repeat_contrast(), max_gain).
+  double gain() const;
+  double teach_contrast() const { return teach_; }
+  const ContrastMatchParams& params() const { return params_; }
+  void reset();
+
+ private:
+  ContrastMatchParams params_;
+  double teach_ = 0.0;
+  std::vector<double> window_;  // ring of the last params_.frames contrasts
+  size_t next_ = 0;
+};
+
+/// Stretches an 8-bit luminance image about its own mean: v' = mean + (v - mean) * gain, rounded and clamped
+/// (a 256-entry table). gain 1 leaves every pixel as it is. In place when out is lum.
+void stretch_contrast(const cv::Mat& lum, double gain, cv::Mat& out);
+
 /// Streaming builder: push camera frames, get a J every tau frames (after the first frame).
 /// Not thread-safe; use one builder per stream. Cost per 640x480 frame: one colour conversion plus one
 /// table lookup per pixel (no per-pixel log); the downscale runs once per J.
@@ -63,19 +102,35 @@ class DifferenceImageBuilder {
   /// completes one. Throws InputError on an empty frame, another type, or a size change mid-stream.
   std::optional<DifferenceImage> push(const cv::Mat& frame, std::uint64_t camera_frame, double stamp);
 
-  /// Forget the stream (next push starts J index 0 again with a new first frame).
+  /// Forget the stream (next push starts J index 0 again with a new first frame; the contrast match's window too).
   void reset();
+
+  /// Repeat side: match each difference image's frames to the teach's contrast (ContrastMatchParams;
+  /// teach_contrast = TeachMemory::contrast()). The gain is decided once per J, when its first difference is made, and all of its
+  /// tau+1 frames are stretched by it (the shared first frame is stretched again from its own luminance when the
+  /// gain changed), so a J never mixes two gains. Throws ParameterError if params are invalid.
+  void match_contrast(const ContrastMatchParams& params, double teach_contrast);
+  /// The contrast match, when set (nullptr otherwise).
+  const ContrastMatcher* contrast_matcher() const { return matcher_ ? &*matcher_ : nullptr; }
+  /// The gain the J in progress (or the last one) is stretched by: 1 = the frames as they are.
+  double contrast_gain() const { return gain_; }
 
   const DifferenceParams& params() const { return params_; }
   /// Number of J's produced since construction or reset().
   std::uint64_t produced() const { return next_index_; }
 
  private:
+  cv::Mat prepare(cv::Mat lum) const;  // the pre-blur and J-resolution downscale of a luminance frame
+
   DifferenceParams params_;
   std::vector<std::uint8_t> table_;  // 256x256, row = previous luminance
   cv::Mat previous_;                 // luminance of the previous frame (camera or J resolution)
   cv::Mat spare_;                    // the luminance buffer before that, refilled by the next frame
   cv::Mat accumulated_;              // sum of the maps of the J in progress (zeroed in place after each J)
+  std::optional<ContrastMatcher> matcher_;
+  double gain_ = 1.0;                // contrast match gain of the J in progress
+  cv::Mat raw_previous_;             // contrast match: the previous frame before stretching (camera resolution)
+  cv::Mat raw_spare_;
   int diffs_ = 0;                    // differences accumulated into accumulated_
   int levels_ = 1;
   cv::Size camera_size_;

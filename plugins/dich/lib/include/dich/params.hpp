@@ -87,6 +87,31 @@ struct DifferenceParams {
   std::string describe() const;
 };
 
+/// Relative contrast match of a repeat against its teach (issue 11, "contrast 0.8"). Only the repeat's difference
+/// images use it (DifferenceImageBuilder::match_contrast), with the teach's contrast: the median relative contrast
+/// (luminance sd / (mean + log_offset), relative_contrast()) of its camera frames (TeachMemory::contrast()). A gain
+/// (a darker or brighter repeat) leaves that contrast, like the log ratio of Eq. 3.1, as it is; Eq. 5.1 lowers it.
+/// The match acts only when the repeat is of clearly lower contrast than the teach: while the median relative
+/// contrast of the last `frames` repeat frames is below ratio x the teach's, every frame of a difference image is
+/// stretched about its own mean by min(the teach's / the repeat's, max_gain), which undoes Eq. 5.1 (a dim or hazy
+/// repeat). Otherwise the frames are left exactly as they are: a repeat of about the teach's contrast gives
+/// bit-identical difference images. Unlike DifferenceParams::contrast_sd (an absolute target, teach and repeat
+/// alike), it never touches the teach, nor a repeat that is naturally of low contrast where the teach is too.
+struct ContrastMatchParams {
+  /// On or off (thesis: off).
+  bool enabled = false;
+  /// Act only while the repeat's smoothed contrast is below this fraction of the teach's (0 < ratio <= 1).
+  double ratio = 0.5;
+  /// Largest stretch factor (>= 1): bounds the noise a very dark repeat is amplified by.
+  double max_gain = 8.0;
+  /// The repeat's contrast is the median over this many most recent camera frames, so that one dark or flat frame
+  /// does not switch the stretch on or off.
+  int frames = 25;
+
+  /// Throws ParameterError naming the first invalid field.
+  void validate() const;
+};
+
 struct AroiParams {
   /// Eq. 3.4 interest point padding alpha; aROI side l = 2*alpha + 1 (12 -> 25).
   int alpha = 12;

@@ -31,6 +31,9 @@ inline void apply_thesis_behaviour(LocalizerParams& p) {
   p.shift.peak_floor = 0.0;
 }
 
+/// The thesis differences the repeat's frames as they are: no contrast match.
+inline void apply_thesis_behaviour(ContrastMatchParams& p) { p.enabled = false; }
+
 /// Table 5.1 with the thesis' behaviour (see apply_thesis_behaviour()).
 inline LocalizerParams thesis_localizer_params() {
   LocalizerParams p;

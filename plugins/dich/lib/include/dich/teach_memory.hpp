@@ -3,7 +3,8 @@
 //
 // Storage per teach J: the 8-bit J itself (49152 bytes at 256x192), a coarse descriptor of 8x8 block sums
 // (32x24 floats, 3 KB, used by the global search), the appearance of its newest camera frame (16x12 floats,
-// 768 bytes, also for the global search) and a 48-byte entry (index, frames, stamps): ~53 KB, against
+// 768 bytes, also for the global search) and a 56-byte entry (index, frames, stamps, the luminance mean and sd
+// of its newest camera frame): ~53 KB, against
 // ~1.5 MB of the 2016 code. Nothing else is stored: integral images and padded copies are derived on demand
 // (TeachFeatureCache) for the few teach images a pairing window needs.
 //
@@ -62,6 +63,8 @@ struct TeachImageInfo {
   double first_stamp = 0.0;
   double last_stamp = 0.0;
   std::uint32_t nonzero = 0;  ///< number of non-zero pixels of J
+  double luminance_mean = 0.0;  ///< DifferenceImage::luminance_mean of J
+  double luminance_sd = 0.0;    ///< DifferenceImage::luminance_sd of J (0 = not known)
 };
 
 struct TeachMemoryOptions {
@@ -112,6 +115,10 @@ class TeachMemory {
   /// kAppearanceHeight floats, all 0 when the J carried no thumbnail.
   const float* appearance(size_t k) const;
   const DifferenceParams& params() const { return params_; }
+  /// The teach's contrast: the median relative_contrast() of the teach images' last camera frames (from
+  /// TeachImageInfo::luminance_mean, _sd), for the repeat's contrast match; 0 when none is known (J's made by hand
+  /// without it).
+  double contrast() const { return contrast_; }
   /// True when open() found a valid cache file instead of computing.
   bool from_cache() const { return from_cache_; }
   /// What open() found wrong with an existing cache file and did about it ("" when nothing): for the log.
@@ -136,6 +143,7 @@ class TeachMemory {
   bool from_cache_ = false;
   std::string note_;
   size_t count_ = 0;
+  double contrast_ = 0.0;
   int width_ = 0, height_ = 0, coarse_w_ = 0, coarse_h_ = 0;
   size_t image_stride_ = 0;
   size_t descriptor_floats_ = 0;  // coarse + appearance floats per teach image
