@@ -148,9 +148,15 @@ TEST(TeachMemoryWriter, WritesTheCacheFileOpenWouldHaveBuilt) {
     EXPECT_EQ(a.last_frame, b.last_frame);
     EXPECT_EQ(a.nonzero, b.nonzero);
     EXPECT_EQ(a.last_stamp, b.last_stamp);
+    EXPECT_EQ(a.luminance_mean, b.luminance_mean) << k;
+    EXPECT_EQ(a.luminance_sd, b.luminance_sd) << k;
+    EXPECT_GT(b.luminance_sd, 0.0) << k;
     EXPECT_EQ(std::memcmp(loaded->coarse(k), computed->coarse(k), sizeof(float) * loaded->coarse_width() * loaded->coarse_height()), 0);
     EXPECT_EQ(std::memcmp(loaded->appearance(k), computed->appearance(k), sizeof(float) * kAppearanceWidth * kAppearanceHeight), 0) << k;
   }
+  // The teach's contrast for the repeat's contrast match, the same from the file.
+  EXPECT_GT(computed->contrast(), 0.0);
+  EXPECT_EQ(loaded->contrast(), computed->contrast());
   // Only the cache file is left: the spool is gone.
   size_t files = 0;
   for (auto& e : std::filesystem::directory_iterator(dir)) {
