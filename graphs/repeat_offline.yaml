@@ -22,6 +22,7 @@ variables:
   delta: 0.1                     # Eq. 3.2 change threshold on the log luminance ratio (teach memory and repeat alike)
   tau: 5                         # Eq. 3.3 camera frames per difference image (teach memory and repeat alike)
   contrast_sd: 0                 # stretch frames of lower luminance sd to this before differencing (a dim or hazy repeat; 0 = off; docs/accuracy.md)
+  contrast_match: false          # stretch the repeat's frames to the teach's contrast only while clearly lower (below 0.5 x the teach's luminance sd / mean)
   alpha: 12                      # Eq. 3.4 aROI padding (px)
   beta: 12                       # Eq. 3.6 neighbourhood search padding (px)
   w_r: 20                        # Eq. 3.9 repeat images in the similarity map
@@ -38,7 +39,7 @@ resources:
 include:
   - file: dich/perception.yaml
     as: dich
-    with: {initial: "${initial}", preset: "${preset}", delta: "${delta}", tau: "${tau}", contrast_sd: "${contrast_sd}", alpha: "${alpha}", beta: "${beta}",
+    with: {initial: "${initial}", preset: "${preset}", delta: "${delta}", tau: "${tau}", contrast_sd: "${contrast_sd}", contrast_match: "${contrast_match}", alpha: "${alpha}", beta: "${beta}",
            w_r: "${w_r}", w_t: "${w_t}", lambda: "${lambda}", w_c: "${w_c}", teach_cache: "${teach_cache}"}
 stages:
   repeat:

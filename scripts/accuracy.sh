@@ -236,7 +236,12 @@ for p in "${presets[@]}"; do
     continue
   fi
   echo "== preset $p"
-  run_matrix "$out/runs/preset-$p" "$out/results-preset-$p.csv" --set dich/pairing.preset="$p" --set dich/shift.preset="$p"
+  # The difference stage has a preset since the contrast match (issue 11); older builds' have none.
+  preset_sets=(--set dich/pairing.preset="$p" --set dich/shift.preset="$p")
+  if "$dichflow" inspect dich.difference_image 2>/dev/null | grep "^ *preset " > /dev/null; then
+    preset_sets+=(--set dich/difference.preset="$p")
+  fi
+  run_matrix "$out/runs/preset-$p" "$out/results-preset-$p.csv" "${preset_sets[@]}"
   preset_columns+=(--column "preset $p ($commit)=$out/results-preset-$p.csv")
 done
 

@@ -9,6 +9,7 @@ variables:
   delta: 0.1                # Table 5.1
   tau: 5
   contrast_sd: 0            # stretch low-contrast frames to this luminance sd before differencing (0 = off, thesis)
+  contrast_match: false     # stretch the repeat's frames to the teach's contrast while clearly lower (below 0.5 x; thesis preset: off)
   width: 256
   height: 192
   alpha: 12
@@ -34,7 +35,9 @@ variables:
 stages:
   difference:
     type: dich.difference_image
-    params: {delta: "${delta}", tau: "${tau}", contrast_sd: "${contrast_sd}", width: "${width}", height: "${height}", memory: "${memory}"}  # memory: checked to agree
+    # memory: its difference parameters are checked to agree, and its contrast is the contrast match's reference
+    params: {delta: "${delta}", tau: "${tau}", contrast_sd: "${contrast_sd}", width: "${width}", height: "${height}", memory: "${memory}",
+             contrast_match: "${contrast_match}", preset: "${preset}"}
   arois:
     type: dich.arois
     params: {alpha: "${alpha}", max_count: "${max_arois}", cutoff: "${aroi_cutoff}"}

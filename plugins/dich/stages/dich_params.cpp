@@ -47,6 +47,29 @@ dich::DifferenceParams read_difference(const dichflow::Config& c) {
   return p;
 }
 
+void declare_contrast_match(dichflow::ParamDeclarations& d) {
+  const dich::ContrastMatchParams def;
+  d.param<bool>("contrast_match", def.enabled, "repeat only (with memory): while the repeat's frames are of clearly lower contrast than the teach's "
+                "(median luminance sd / mean of the last contrast_match_frames below contrast_match_ratio x the teach's), stretch them about their "
+                "mean by the teach's contrast / the repeat's (at most contrast_match_max_gain); otherwise they are left exactly as they are (thesis: off)");
+  d.param<double>("contrast_match_ratio", def.ratio, "contrast match: act only below this fraction of the teach's contrast (luminance sd / mean)").range(0.01, 1);
+  d.param<double>("contrast_match_max_gain", def.max_gain, "contrast match: largest stretch factor").range(1, 64);
+  d.param<std::int64_t>("contrast_match_frames", def.frames, "contrast match: the repeat's contrast is the median over this many "
+                        "most recent camera frames").range(1, 10000).unit("camera frames");
+  d.param<std::string>("preset", "default", "default, or thesis: no contrast match (the frames differenced as they are)").choices({"default", "thesis"});
+}
+
+dich::ContrastMatchParams read_contrast_match(const dichflow::Config& c) {
+  dich::ContrastMatchParams p;
+  p.enabled = c.get<bool>("contrast_match");
+  p.ratio = c.get<double>("contrast_match_ratio");
+  p.max_gain = c.get<double>("contrast_match_max_gain");
+  p.frames = c.get<int>("contrast_match_frames");
+  if (c.get<std::string>("preset") == "thesis") dich::apply_thesis_behaviour(p);
+  p.validate();
+  return p;
+}
+
 void declare_aroi(dichflow::ParamDeclarations& d) {
   const dich::AroiParams def;
   d.param<std::int64_t>("alpha", def.alpha, "Eq. 3.4 interest point padding; aROI side l = 2*alpha + 1").range(1, 512).unit("px");

@@ -12,6 +12,11 @@ void declare_difference(dichflow::ParamDeclarations& d);
 std::vector<std::string> difference_param_names();  // the names declare_difference() declares
 dich::DifferenceParams read_difference(const dichflow::Config& c);
 
+// The repeat's relative contrast match (dich.difference_image only, never the teach memory: it is not a
+// difference parameter the two must agree on), with the stage's `preset` (thesis: off).
+void declare_contrast_match(dichflow::ParamDeclarations& d);
+dich::ContrastMatchParams read_contrast_match(const dichflow::Config& c);
+
 void declare_aroi(dichflow::ParamDeclarations& d);
 dich::AroiParams read_aroi(const dichflow::Config& c);
 

@@ -31,10 +31,11 @@ dichflow::StageSpec DifferenceStage::spec() {
       .input<dichflow::msgs::Image>("image", "camera frames (8-bit BGR or grey)")
       .output<dich::msg::Difference>("difference", "one J per tau camera-frame differences (frames tau*k ... tau*k+tau); no result in between");
   declare_difference(s);
+  declare_contrast_match(s);
   // The repeat's difference images are compared with the teach memory's: naming it makes a graph whose two sets of
   // difference parameters differ an error when it is loaded (dichflow check), not at the first difference image.
   s.resource("memory", "dich.teach_memory", "optional: the teach memory these difference images are compared with; its difference "
-             "parameters must be these")
+             "parameters must be these, and its contrast is the contrast match's reference")
       .optional()
       .must_agree(difference_param_names());
   return s;
@@ -44,12 +45,31 @@ void DifferenceStage::configure(const Config& c) {
   params_ = read_difference(c);
   builder_ = std::make_unique<dich::DifferenceImageBuilder>(params_);
   described_ = params_.describe();
+  const dich::ContrastMatchParams match = read_contrast_match(c);
+  // The match needs the teach's contrast: without a memory (a teach network) there is nothing to match.
+  if (match.enabled && !c.get<std::string>("memory").empty()) {
+    const double teach = c.resource<TeachMemoryResource>("memory")->memory()->contrast();
+    builder_->match_contrast(match, teach);
+    if (teach <= 0.0) dichflow::log_warn(c.name() + ": the teach memory knows no contrast: no contrast match");
+  }
 }
 
 void DifferenceStage::process(ProcessContext& ctx) {
   const auto& img = ctx.in<dichflow::msgs::Image>("image");
   auto j = builder_->push(img.image, img.frame, img.stamp);
   if (!j) return;
+  if (const auto* m = builder_->contrast_matcher(); m && (builder_->contrast_gain() != 1.0) != stretching_) {
+    // Said when the match starts or stops acting, never every image.
+    stretching_ = !stretching_;
+    std::ostringstream o;
+    o << std::fixed << std::setprecision(3) << "dich.difference_image: at repeat image " << j->index
+      << " the repeat's contrast (luminance sd / mean " << m->repeat_contrast() << ", median of the last " << m->params().frames
+      << " frames) is " << (stretching_ ? "below " : "back at or above ") << std::setprecision(2) << m->params().ratio
+      << " x the teach's (" << std::setprecision(3) << m->teach_contrast() << "): ";
+    if (stretching_) o << "its frames are stretched by " << std::setprecision(2) << builder_->contrast_gain() << " (contrast match)";
+    else o << "its frames are differenced as they are";
+    dichflow::log_info(o.str());
+  }
   dich::msg::Difference out;
   out.j = std::move(*j);
   out.params = described_;

@@ -23,6 +23,7 @@ class DifferenceStage : public dichflow::Stage {
   dich::DifferenceParams params_;
   std::unique_ptr<dich::DifferenceImageBuilder> builder_;
   std::string described_;
+  bool stretching_ = false;  // the contrast match acted on the last J (logged when that changes)
 };
 
 class AroiStage : public dichflow::Stage {

@@ -299,6 +299,49 @@ TEST_F(DichStages, DifferenceViewShadesChangesDarker) {
   EXPECT_EQ(imgs.back().frame, 30u) << "frame = the J's last camera frame";
 }
 
+// Issue 11, "contrast 0.8": dich.difference_image with the teach memory matches a faded repeat's contrast to the
+// teach's; a repeat of the teach's contrast, contrast_match: false, and preset: thesis leave the frames as they are.
+TEST_F(DichStages, ContrastMatchRestoresAFadedRepeatAndPresetThesisTurnsItOff) {
+  const std::vector<Image> plain = repeat(61, 0, 6, 0);  // the teach's own frames
+  std::vector<Image> faded;
+  for (const Image& im : plain) {  // Eq. 5.1 at c = 0.8, per channel
+    const cv::Scalar m = cv::mean(im.image);
+    cv::Mat f;
+    im.image.convertTo(f, CV_32FC3, 0.2);
+    f += cv::Scalar(0.8 * m[0], 0.8 * m[1], 0.8 * m[2]);
+    Image out = im;
+    out.image = cv::Mat();  // a buffer of its own (the copy shares plain's)
+    f.convertTo(out.image, CV_8UC3);
+    faded.push_back(out);
+  }
+  auto js = [&](const std::vector<Image>& frames, const std::string& params) {
+    dichflow::testing::GraphHarness h;
+    h.source<Image>("t.frames", frames);
+    h.sink<dich::msg::Difference>("t.differences");
+    auto r = h.run_string("resources:\n  teach_memory:\n    type: dich.teach_memory\n    params: {record: " + (dir / "teach").string() +
+                          ", tau: 5, width: 160, height: 120}\n"
+                          "stages:\n  frames: {type: t.frames}\n"
+                          "  diff: {type: dich.difference_image, params: {tau: 5, width: 160, height: 120, memory: teach_memory" + params + "}}\n"
+                          "  out: {type: t.differences}\n"
+                          "connections: [frames.out -> diff.image, diff.difference -> out.in]\n");
+    EXPECT_TRUE(r.ok()) << r.error;
+    std::vector<cv::Mat> out;
+    for (auto& d : h.collected<dich::msg::Difference>("out")) out.push_back(d.j.image);
+    EXPECT_EQ(out.size(), 12u);
+    return out;
+  };
+  auto distance = [](const std::vector<cv::Mat>& a, const std::vector<cv::Mat>& b) {
+    double d = 0;
+    for (size_t k = 0; k < std::min(a.size(), b.size()); ++k) d += cv::norm(a[k], b[k], cv::NORM_L1);
+    return d;
+  };
+  const auto teach = js(plain, ", contrast_match: false");
+  EXPECT_EQ(distance(js(plain, ", contrast_match: true"), teach), 0.0) << "the teach's own contrast: bit-identical";
+  const auto off = js(faded, ", contrast_match: false"), on = js(faded, ", contrast_match: true");
+  EXPECT_EQ(distance(js(faded, ", contrast_match: true, preset: thesis"), off), 0.0) << "preset: thesis differences the frames as they are";
+  EXPECT_LT(distance(on, teach), 0.5 * distance(off, teach)) << "matched " << distance(on, teach) << ", unmatched " << distance(off, teach);
+}
+
 TEST_F(DichStages, MismatchedDifferenceParametersAreRefused) {
   dichflow::testing::GraphHarness h;
   h.source<Image>("t.frames", repeat(30, 0, 6, 0));
