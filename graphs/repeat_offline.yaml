@@ -22,7 +22,7 @@ variables:
   delta: 0.1                     # Eq. 3.2 change threshold on the log luminance ratio (teach memory and repeat alike)
   tau: 5                         # Eq. 3.3 camera frames per difference image (teach memory and repeat alike)
   contrast_sd: 0                 # stretch frames of lower luminance sd to this before differencing (a dim or hazy repeat; 0 = off; docs/accuracy.md)
-  contrast_match: false          # stretch the repeat's frames to the teach's contrast only while clearly lower (below 0.5 x the teach's luminance sd / mean)
+  contrast_match: true           # stretch the repeat's frames to the teach's contrast only while clearly lower (below 0.5 x the teach's luminance sd / mean)
   alpha: 12                      # Eq. 3.4 aROI padding (px)
   beta: 12                       # Eq. 3.6 neighbourhood search padding (px)
   w_r: 20                        # Eq. 3.9 repeat images in the similarity map

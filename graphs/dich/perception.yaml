@@ -9,7 +9,7 @@ variables:
   delta: 0.1                # Table 5.1
   tau: 5
   contrast_sd: 0            # stretch low-contrast frames to this luminance sd before differencing (0 = off, thesis)
-  contrast_match: false     # stretch the repeat's frames to the teach's contrast while clearly lower (below 0.5 x; thesis preset: off)
+  contrast_match: true      # stretch the repeat's frames to the teach's contrast while clearly lower (below 0.5 x; thesis preset: off)
   width: 256
   height: 192
   alpha: 12

@@ -128,6 +128,19 @@ int main(int argc, char** argv) {
                   where == ThresholdAt::camera_area_sum ? "camera_area_sum" : "j_resolution",
                   ms_since(t0) / frames.size(), n, frames.size());
     }
+    // The repeat's contrast match (on by default): watching a repeat of the teach's contrast (no stretch), and
+    // stretching one against a teach of twice its contrast.
+    for (double teach_factor : {1.0, 2.0}) {
+      DifferenceImageBuilder b(dp);
+      cv::Scalar m, sd;
+      cv::meanStdDev(luminance(frames[0]), m, sd);
+      b.match_contrast(ContrastMatchParams{}, teach_factor * relative_contrast(m[0], sd[0], dp.log_offset));
+      const auto t0 = Clock::now();
+      size_t n = 0;
+      for (size_t f = 0; f < frames.size(); ++f) n += b.push(frames[f], f, f).has_value();
+      std::printf("(d) difference image, 640x480 BGR, camera_area_sum, contrast match %s: %.3f ms per camera frame\n",
+                  teach_factor == 1.0 ? "watching (gain 1)" : "stretching (gain 2)", ms_since(t0) / frames.size());
+    }
   }
 
   // (b)+(c) a 1000-image teach record (5001 frames at 640x480, 2 px of travel per frame)

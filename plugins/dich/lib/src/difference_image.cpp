@@ -319,7 +319,7 @@ std::optional<DifferenceImage> DifferenceImageBuilder::push(const cv::Mat& frame
     }
     lum.copyTo(raw_spare_);
     std::swap(raw_previous_, raw_spare_);
-    if (gain_ != 1.0) stretch_contrast(lum, gain_, lum);
+    if (gain_ != 1.0) stretch_about(lum, frame_mean, gain_, lum);  // = stretch_contrast, whose mean is known here
   }
   lum = prepare(lum);
   // Keep lum as the previous frame; the old previous buffer becomes the spare (never handed out).

@@ -98,9 +98,14 @@ struct DifferenceParams {
 /// bit-identical difference images. Unlike DifferenceParams::contrast_sd (an absolute target, teach and repeat
 /// alike), it never touches the teach, nor a repeat that is naturally of low contrast where the teach is too.
 struct ContrastMatchParams {
-  /// On or off (thesis: off).
-  bool enabled = false;
+  /// On [default] or off (thesis). On by measurement (docs/accuracy.md): on the accuracy matrix it changes only
+  /// the two contrast-0.8 repeats (simulator 0.717 / 0.650 -> 1.000 / 1.000 within 5 frames, dashcam 1.000 / 0.955
+  /// -> 1.000 / 1.000); the other 56 cases give identical figures.
+  bool enabled = true;
   /// Act only while the repeat's smoothed contrast is below this fraction of the teach's (0 < ratio <= 1).
+  /// Measured (repeat's median over 25 frames / teach's median): repeats of the teach's contrast 0.60 - 1.39 (the
+  /// simulator's route starts in its least contrasted part, at 0.60 - 0.66; the dashcam 0.96 - 1.04, the corridor
+  /// 0.95 - 1.25, a gain of 0.7 the same as none); Eq. 5.1 at c = 0.8 0.13 - 0.27. 0.5 keeps clear of both.
   double ratio = 0.5;
   /// Largest stretch factor (>= 1): bounds the noise a very dark repeat is amplified by.
   double max_gain = 8.0;
