@@ -24,6 +24,7 @@ variables:
   normalise_rows: false
   slope_min: 0.25
   slope_max: 3
+  contrast_match: false   # the repeat's contrast match (on in every other repeat graph) undoes Eq. 5.1: off, so the sweep measures the method itself (thesis 5.3.1); true shows it restored
 settings:
   max_frames_in_flight: 8
 resources:
@@ -35,7 +36,7 @@ include:
     as: dich
     with: {tau: "${tau}", width: "${width}", height: "${height}", alpha: "${alpha}", beta: "${beta}", w_r: "${w_r}", w_t: "${w_t}",
            lambda: "${lambda}", w_c: "${w_c}", max_arois: "${max_arois}", aroi_cutoff: "${aroi_cutoff}",
-           normalise_rows: "${normalise_rows}", slope_min: "${slope_min}", slope_max: "${slope_max}"}
+           normalise_rows: "${normalise_rows}", slope_min: "${slope_min}", slope_max: "${slope_max}", contrast_match: "${contrast_match}"}
 stages:
   repeat:
     type: record.reader          # image folders: import them first (graphs/tools/import_images.yaml)
