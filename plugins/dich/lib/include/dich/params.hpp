@@ -220,7 +220,9 @@ struct GlobalSearchParams {
   /// the global search's course takes over (guesses, then a confirmed place); a confirmed start ends the check.
   /// 0 = trust the start (thesis). Measured on derived repeats that start a third of the way along the route,
   /// with start_of_route: within +-5 frames 0.714 -> 1.000 (dashcam), 0.938 -> 1.000 (sim); docs/accuracy.md.
-  int start_check = 5;
+  /// 3 (= min_columns, when a search may first be confident) gives the same figures on the whole matrix as 5 at a
+  /// quarter of the cost (offline repeat of a 1206-frame pair: +0.05 s CPU against +0.2 s for 5).
+  int start_check = 3;
 
   void validate() const;
 };
