@@ -95,6 +95,14 @@ int main(int argc, char** argv) {
         std::fprintf(stderr, "dich_algo_bench: --kernel=%s: expected automatic, vnni512, avxvnni, avx2, neon_dotprod or float\n", k.c_str());
         return 2;
       }
+    } else if (s == "-h" || s == "--help") {
+      std::printf("usage: dich_algo_bench [--only=abcd] [--kernel=automatic|vnni512|avxvnni|avx2|neon_dotprod|float] [--preset=thesis] [cache_dir]\n"
+                  "  (a) pairing + shift per repeat J, (b) global search, (c) teach memory, (d) difference images;\n"
+                  "  cache_dir: where (c) writes its teach cache (default: a temporary folder, removed after)\n");
+      return 0;
+    } else if (s.rfind("-", 0) == 0) {
+      std::fprintf(stderr, "dich_algo_bench: unknown option '%s' (try --help)\n", s.c_str());
+      return 2;
     } else {
       cache_arg = s;
     }
