@@ -144,7 +144,9 @@ TEST(Pairing, TwiceTheSpeedGivesSlopeTwo) {
   std::vector<double> fits, trend;
   for (const auto& J : repeat_images(repeat, dp)) {
     last = loc.push(J).pairing;
-    if (J.index >= 10) EXPECT_LE(std::abs(last.teach_index - 2 * static_cast<std::int64_t>(J.index)), 8) << J.index;
+    if (J.index >= 10) {
+      EXPECT_LE(std::abs(last.teach_index - 2 * static_cast<std::int64_t>(J.index)), 8) << J.index;
+    }
     if (J.index >= 100) trend.push_back(last.m);
     if (J.index >= 100 && last.fit_ok) fits.push_back(last.m_fit);
     if (J.index >= 100) {

@@ -454,7 +454,7 @@ bool PairingTracker::global_search(size_t& evaluations, double prior) {
   const std::int64_t n = static_cast<std::int64_t>(teach_->size());
   // Short records are searched on the full similarity over the whole record (later steps reuse the cells); it
   // does not depend on the coarse descriptor, which a J without a clear structure at 8x8 blocks does not support.
-  const bool exhaustive = g.exhaustive_below > 0 && n <= g.exhaustive_below;
+  const bool exhaustive = exhaustive_search();
 
   if (exhaustive && g.appearance_weight <= 0) {
     // Without the appearance (thesis preset): the full map over the whole record, then the ordinary fit.
@@ -478,10 +478,6 @@ bool PairingTracker::global_search(size_t& evaluations, double prior) {
     // the re-search instead.)
     report_.confidence = static_cast<double>(f.inlier_columns) / static_cast<double>(E);
     report_.confident = report_.confidence >= g.min_confidence && static_cast<int>(E) >= g.min_columns;
-    if (report_.confident) {
-      m_ = f.m;
-      b_ = f.b;
-    }
     return report_.confident;
   }
 
@@ -619,7 +615,7 @@ bool PairingTracker::global_search(size_t& evaluations, double prior) {
   report_.background = bg_n ? bg_sum / bg_n : 0.0;
   // Candidates are ranked by their mean best similarity per aROI along the verified line; on the exhaustive map,
   // which holds the full similarity everywhere, by the line score, which also weighs the appearance.
-  const auto rank = [&](const GlobalCandidate& c) { return exhaustive ? c.coarse_score : c.quality; };
+  const auto rank = [&](const GlobalCandidate& c) { return search_rank(c); };
   int best = -1, guess = -1;
   for (int k = 0; k < static_cast<int>(report_.candidates.size()); ++k) {
     if (report_.candidates[k].fit_ok && (best < 0 || rank(report_.candidates[k]) > rank(report_.candidates[best])))
@@ -661,11 +657,7 @@ bool PairingTracker::global_search(size_t& evaluations, double prior) {
     agree_k_ = jl;
     if (g.confirm_searches > 0 && agree_streak_ >= g.confirm_searches) report_.confidence = std::max(report_.confidence, g.min_confidence);
     report_.confident = report_.confidence >= g.min_confidence && static_cast<int>(E) >= g.min_columns;
-    if (report_.confident) {
-      m_ = bc.m;
-      b_ = bc.b;
-      agree_streak_ = 0;  // a later re-search starts its own run
-    }
+    if (report_.confident) agree_streak_ = 0;  // a later re-search starts its own run
     return report_.confident;
   }
   const GlobalCandidate& bc = report_.candidates[best];
@@ -681,11 +673,20 @@ bool PairingTracker::global_search(size_t& evaluations, double prior) {
   report_.confidence = contrast * static_cast<double>(bc.inlier_columns) / static_cast<double>(E);
   // Never confirmed on fewer images than min_columns: until then the best candidate is only a guess.
   report_.confident = report_.confidence >= g.min_confidence && static_cast<int>(E) >= g.min_columns;
-  if (report_.confident) {
-    m_ = bc.m;  // Eq. 3.12-3.13 bypassed for the initial trend (thesis section 3.2.3)
-    b_ = bc.b;
-  }
   return report_.confident;
+}
+
+bool PairingTracker::exhaustive_search() const {
+  const std::int64_t n = static_cast<std::int64_t>(teach_->size());
+  return p_.global.exhaustive_below > 0 && n <= p_.global.exhaustive_below;
+}
+
+double PairingTracker::search_rank(const GlobalCandidate& c) const { return exhaustive_search() ? c.coarse_score : c.quality; }
+
+void PairingTracker::adopt_search_line() {
+  const GlobalCandidate& bc = report_.candidates[static_cast<size_t>(report_.best)];
+  m_ = bc.m;  // Eq. 3.12-3.13 bypassed for the initial trend (thesis section 3.2.3)
+  b_ = bc.b;
 }
 
 // The start of route against the search just run with it as a candidate (report_.prior). It holds where the best
@@ -697,7 +698,6 @@ bool PairingTracker::global_search(size_t& evaluations, double prior) {
 // part-way starts the start scored below the background, 0.62 against 0.65 and 0.51 against 0.54). Otherwise the
 // check goes on with the next image.
 PairingTracker::StartVerdict PairingTracker::judge_start(double prior, bool confident) const {
-  const GlobalSearchParams& g = p_.global;
   const int top = report_.best >= 0 ? report_.best : report_.guess;
   if (top < 0) return StartVerdict::open;  // no evidence either way (blank images)
   const GlobalCandidate& t = report_.candidates[static_cast<size_t>(top)];
@@ -705,10 +705,8 @@ PairingTracker::StartVerdict PairingTracker::judge_start(double prior, bool conf
   if (std::abs(at - prior) <= p_.inlier_distance) return confident ? StartVerdict::holds : StartVerdict::open;
   if (confident) return StartVerdict::beaten;
   if (report_.prior < 0) return StartVerdict::open;
-  const bool exhaustive = g.exhaustive_below > 0 && static_cast<std::int64_t>(teach_->size()) <= g.exhaustive_below;
-  const auto rank = [&](const GlobalCandidate& c) { return exhaustive ? c.coarse_score : c.quality; };
-  const double base = exhaustive ? 0.0 : report_.background;
-  const double best = rank(t), start = rank(report_.candidates[static_cast<size_t>(report_.prior)]);
+  const double base = exhaustive_search() ? 0.0 : report_.background;
+  const double best = search_rank(t), start = search_rank(report_.candidates[static_cast<size_t>(report_.prior)]);
   return start <= base && best > base ? StartVerdict::beaten : StartVerdict::open;
 }
 
@@ -779,11 +777,8 @@ PairingResult PairingTracker::push(const DifferenceImage& repeat) {
   bool checked = false, check_confident = false;
   if (start_checking_ && static_cast<int>(history_.size()) <= p_.global.start_check) {
     const double prior = m_ * k + b_;
-    const double m0 = m_, b0 = b_;  // a confident search sets the trend; the start's own course keeps it
     res.global_search_ran = true;
     check_confident = global_search(res.evaluations, prior);
-    m_ = m0;
-    b_ = b0;
     const StartVerdict verdict = judge_start(prior, check_confident);
     if (verdict == StartVerdict::holds) start_checking_ = false;
     // The check's searches are not a re-search's agreement run (unless the search's course takes over).
@@ -806,11 +801,7 @@ PairingResult PairingTracker::push(const DifferenceImage& repeat) {
     // by a confident line over enough images.
     res.global_search_ran = searched = true;
     initialized_ = checked ? check_confident : global_search(res.evaluations);
-    if (checked && check_confident) {  // the search's line, which the check kept out of the trend above
-      const GlobalCandidate& bc = report_.candidates[static_cast<size_t>(report_.best)];
-      m_ = bc.m;
-      b_ = bc.b;
-    }
+    if (initialized_) adopt_search_line();
     res.confidence = report_.confidence;
     res.columns = static_cast<int>(history_.size());
     if (!initialized_) {
@@ -881,16 +872,14 @@ PairingResult PairingTracker::push(const DifferenceImage& repeat) {
       // Lost or contradicted for a while: the true place may lie outside the window. Search the whole record.
       if (p_.relocalize_after > 0 && unsupported_ >= p_.relocalize_after && !searched) {
         res.global_search_ran = true;
-        const double m0 = m_, b0 = b_;
         if (global_search(res.evaluations)) {
+          adopt_search_line();
           set_state(m_ * k + b_, m_, 1.0, initial_rate_variance(), 0.0);
           res.status = PairingStatus::tracking;
           res.confidence = report_.confidence;
           rejected_.clear();
           unsupported_ = 0;
         } else {
-          m_ = m0;
-          b_ = b0;
           unsupported_ = p_.relocalize_after / 2;  // try again in a few images, not every image
         }
       }

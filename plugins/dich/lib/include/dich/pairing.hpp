@@ -166,6 +166,9 @@ class PairingTracker {
   /// Start of route: whether the search (just run with the prior) contradicts the start, or confirms it.
   enum class StartVerdict { open, holds, beaten };
   StartVerdict judge_start(double prior, bool confident) const;
+  bool exhaustive_search() const;  // a short record, searched on the full similarity (exhaustive_below)
+  double search_rank(const GlobalCandidate& c) const;  // what the search ranks its candidates by
+  void adopt_search_line();  // the trend from the confident search's best line (the search itself leaves it alone)
   void coarse_map(size_t first, std::vector<float>& C) const;
   void appearance_map(size_t first, std::vector<float>& A) const;
   static void zscore_columns(std::vector<float>& M, std::int64_t n, size_t E);
