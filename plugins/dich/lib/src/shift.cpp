@@ -103,21 +103,21 @@ ShiftEstimator::ShiftEstimator(const ShiftParams& params) : p_(params) { p_.vali
 // age, summed; the rate whose sum has the highest peak wins. A steady heading gives rate 0, i.e. Eq. 3.16 (with
 // equal weights when half_life = 0); a drifting heading lines the older peaks up with the newest instead of
 // smearing them over the drift and lagging behind it.
+// Softmax temperature of the rate blend in aligned_sum(), as a fraction of the best alignment's peak.
+constexpr double kRateBlend = 0.01;
+
 std::vector<float> ShiftEstimator::aligned_sum(double& best_rate) const {
   const size_t len = recent_.back().size();
   const int ages = static_cast<int>(recent_.size());
   std::vector<double> weight(static_cast<size_t>(ages));
   for (int a = 0; a < ages; ++a) weight[static_cast<size_t>(a)] = p_.half_life > 0 ? std::exp2(-a / p_.half_life) : 1.0;
-  std::vector<float> best, sum(len);
-  double best_peak = -1e300;
-  best_rate = 0;
   const double step = 0.25;
-  const int steps = static_cast<int>(std::floor(p_.rate_max / step + 1e-9));
-  // Rate 0 first, so that ties keep Eq. 3.16.
-  for (int q = 0; q <= 2 * steps; ++q) {
-    const int signed_q = q == 0 ? 0 : (q % 2 ? (q + 1) / 2 : -(q / 2));
-    const double rate = signed_q * step;
-    std::fill(sum.begin(), sum.end(), 0.0f);
+  const int steps = ages < 2 ? 0 : static_cast<int>(std::floor(p_.rate_max / step + 1e-9));  // one vector: nothing to align
+  std::vector<std::vector<float>> sums(static_cast<size_t>(2 * steps + 1), std::vector<float>(len, 0.0f));
+  std::vector<double> peaks(sums.size());
+  for (int q = -steps; q <= steps; ++q) {
+    const double rate = q * step;
+    std::vector<float>& sum = sums[static_cast<size_t>(q + steps)];
     for (int a = 0; a < ages; ++a) {
       const std::vector<float>& v = recent_[recent_.size() - 1 - static_cast<size_t>(a)];
       const float w = static_cast<float>(weight[static_cast<size_t>(a)]);
@@ -132,15 +132,32 @@ std::vector<float> ShiftEstimator::aligned_sum(double& best_rate) const {
         sum[x] += w * ((1.0f - frac) * v0 + frac * v1);
       }
     }
-    const double peak = *std::max_element(sum.begin(), sum.end());
-    if (peak > best_peak * (1.0 + 1e-6) || q == 0) {
-      best_peak = peak;
-      best = sum;
-      best_rate = rate;
-    }
-    if (ages < 2) break;  // one vector: nothing to align
+    peaks[static_cast<size_t>(q + steps)] = *std::max_element(sum.begin(), sum.end());
   }
-  return best;
+  // The rate whose alignment collects the most likelihood, blended with the rates that come close to it: a hard
+  // choice between two nearly equal rates made the shift jump (1.4 J px on one image, from grey levels that
+  // differed by one between a video and its imported record). Rates a few percent of the peak below the best
+  // weigh almost nothing, so a clear winner is what it was; rate 0 wins exact ties (Eq. 3.16).
+  size_t best = static_cast<size_t>(steps);
+  for (size_t q = 0; q < peaks.size(); ++q)
+    if (peaks[q] > peaks[best] * (1.0 + 1e-6)) best = q;
+  if (peaks.size() == 1 || !(peaks[best] > 0)) {
+    best_rate = (static_cast<double>(best) - steps) * step;
+    return sums[best];
+  }
+  const double temperature = kRateBlend * peaks[best];
+  std::vector<float> out(len, 0.0f);
+  double total = 0, rate_sum = 0;
+  for (size_t q = 0; q < peaks.size(); ++q) {
+    const double w = std::exp((peaks[q] - peaks[best]) / temperature);
+    if (w < 1e-4) continue;  // exp(-9.2): more than 9 % below the best
+    for (size_t x = 0; x < len; ++x) out[x] += static_cast<float>(w) * sums[q][x];
+    total += w;
+    rate_sum += w * (static_cast<double>(q) - steps) * step;
+  }
+  for (float& x : out) x = static_cast<float>(x / total);
+  best_rate = rate_sum / total;
+  return out;
 }
 
 void ShiftEstimator::reset() {
@@ -151,8 +168,12 @@ void ShiftEstimator::reset() {
 }
 
 ShiftResult ShiftEstimator::push(const cv::Mat& teach, const cv::Mat& repeat) {
+  return push_likelihood(shift_likelihood(teach, repeat, p_.w_c));
+}
+
+ShiftResult ShiftEstimator::push_likelihood(std::vector<float> pair_likelihood) {
   ShiftResult r;
-  r.pair_likelihood = shift_likelihood(teach, repeat, p_.w_c);
+  r.pair_likelihood = std::move(pair_likelihood);
   recent_.push_back(r.pair_likelihood);
   while (recent_.size() > static_cast<size_t>(p_.w_r)) recent_.pop_front();
   for (const auto& v : recent_)
