@@ -138,6 +138,11 @@ void declare_pairing(dichflow::ParamDeclarations& d) {
                   "standing: the pairing is held (0 = off, thesis)").range(0, 0.99);
   d.param<std::int64_t>("relocalize_after", p.relocalize_after, "images in a row without a supported trend before the whole record is searched again "
                         "(0 = never, thesis)").range(0, 100000);
+  d.param<bool>("follow_heading", p.follow_heading, "centre the aROI neighbourhoods on the repeat's recent shift once it exceeds beta/2, "
+                "so a yawed robot still pairs (off = Eq. 3.6 as written, thesis)");
+  d.param<std::int64_t>("heading_w_c", p.heading_w_c, "follow_heading: Eq. 3.15 column width of the heading measurement (dich.shift reuses "
+                        "it when its w_c is the same)").range(1, 100000).unit("px");
+  d.param<std::int64_t>("heading_images", p.heading_images, "follow_heading: newest pairs whose shift likelihoods are summed").range(1, 1000);
   d.param<double>("warm_up_min_z", p.warm_up_min_z, "kalman, start of route: before min_columns, the newest image's strongest similarity peak "
                   "near the prediction (at least this column z-score) updates the position (0 = off)").range(0, 100);
 }
@@ -187,6 +192,9 @@ void read_pairing(const dichflow::Config& c, dich::SimilarityParams& s, dich::Pa
   p.standstill_fraction = c.get<double>("standstill_fraction");
   p.relocalize_after = c.get<int>("relocalize_after");
   p.warm_up_min_z = c.get<double>("warm_up_min_z");
+  p.follow_heading = c.get<bool>("follow_heading");
+  p.heading_w_c = c.get<int>("heading_w_c");
+  p.heading_images = c.get<int>("heading_images");
   if (c.get<std::string>("preset") == "thesis") {
     dich::LocalizerParams l;
     l.pairing = p;

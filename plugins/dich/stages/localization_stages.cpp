@@ -13,6 +13,7 @@
 #include <dichflow/msgs/route.hpp>
 
 #include "dich/difference_image.hpp"
+#include "dich/localizer.hpp"
 #include "dich/messages.hpp"
 #include "dich_params.hpp"
 #include "teach_memory_resource.hpp"
@@ -200,9 +201,7 @@ void ShiftStage::process(ProcessContext& ctx) {
   if (p.result.localized) std::tie(est.teach_v, est.teach_omega) = memory_->teach_command(static_cast<std::size_t>(p.result.teach_index));
   if (p.result.localized && !p.result.guess) {
     dich::msg::Shift s;
-    // A standing robot's J carries no heading evidence: the shift is held like the pairing.
-    s.result = p.result.standing ? estimator_->hold()
-                                 : estimator_->push(memory_->memory()->image(static_cast<size_t>(p.result.teach_index)), p.repeat->j.image);
+    s.result = dich::shift_for_pairing(*estimator_, p.result, *memory_->memory(), p.repeat->j.image);
     s.repeat_index = p.result.repeat_index;
     s.teach_index = p.result.teach_index;
     est.shift_px = s.result.h;

@@ -132,6 +132,52 @@ TEST(Shift, LateralOffsetGivesShiftInJPixelsWithSign) {
   EXPECT_NEAR(r.h, 32.0, 1.0);
 }
 
+// A repeat 40 camera px (32 J px) to the side, beyond the aROI search of +-beta = 12: the neighbourhoods follow
+// the heading and it pairs on the diagonal; Eq. 3.6 as written (follow_heading off) cannot see the matches.
+TEST(Pairing, FollowsAHeadingBeyondTheNeighbourhood) {
+  const DifferenceParams dp = test_difference();
+  SyntheticSequence teach(scene(), 81, 0, 3, 0, 1.0, 8, "yaw-teach");
+  SyntheticSequence repeat(scene(), 81, 0, 3, 40, 1.0, 9, "yaw-repeat");
+  auto mem = TeachMemory::open(teach, dp);
+  const auto rep = repeat_images(repeat, dp);
+  double mean_s[2] = {0, 0};
+  for (bool follow : {true, false}) {
+    LocalizerParams lp;
+    lp.pairing.follow_heading = follow;
+    Localizer loc(mem, lp);
+    int on_diagonal = 0, moved = 0;
+    double similarity_at_truth = 0;
+    for (const auto& J : rep) {
+      const auto r = loc.push(J);
+      ASSERT_TRUE(r.pairing.localized);
+      if (J.index < 5) continue;
+      on_diagonal += std::abs(r.pairing.teach_index - static_cast<std::int64_t>(J.index)) <= 1;
+      moved += r.pairing.neighbourhood_dx == -32;
+      const auto at = static_cast<std::int64_t>(J.index) - r.pairing.window_first;
+      if (at >= 0 && at < static_cast<std::int64_t>(r.pairing.similarity.size())) similarity_at_truth += r.pairing.similarity[at];
+      if (follow) {
+        // The stage's shift reuses the pairing's Eq. 3.15 vector: it must be the one of the paired teach image.
+        ASSERT_EQ(r.pairing.shift_likelihood_w_c, lp.shift.w_c);
+        EXPECT_EQ(r.pairing.shift_likelihood, shift_likelihood(mem->image(static_cast<size_t>(r.pairing.teach_index)), J.image, lp.shift.w_c));
+        EXPECT_NEAR(r.shift.h, 32.0, 1.5) << J.index;
+      } else {
+        EXPECT_TRUE(r.pairing.shift_likelihood.empty());
+      }
+    }
+    const int n = static_cast<int>(rep.size()) - 5;
+    mean_s[follow] = similarity_at_truth / n;
+    if (follow) {
+      EXPECT_EQ(on_diagonal, n);
+      EXPECT_EQ(moved, n);
+    } else {
+      EXPECT_EQ(moved, 0);
+      EXPECT_LT(on_diagonal, n / 2);
+    }
+    std::printf("follow_heading %d: %d of %d on the diagonal, mean S at the truth %.1f\n", follow, on_diagonal, n, mean_s[follow]);
+  }
+  EXPECT_GT(mean_s[1], 2 * mean_s[0]);  // the aROIs find their matches only where the neighbourhoods reach them
+}
+
 TEST(Pairing, TwiceTheSpeedGivesSlopeTwo) {
   const DifferenceParams dp = test_difference();
   SyntheticSequence teach(scene(), 641, 0, 3, 0, 1.0, 6, "fast-teach");

@@ -242,6 +242,38 @@ TEST(Similarity, FindsADisplacedPatchAndScoresFlatAsZero) {
   EXPECT_GT(zp, cl + 0.3);
 }
 
+// A repeat yawed by more than beta: its content lies 30 px right of the teach's, out of reach of +-12. Moving the
+// neighbourhoods by -30 finds it exactly; near the border they are clamped (the search stays inside the padding).
+TEST(Similarity, MovedNeighbourhoodsReachAShiftBeyondBeta) {
+  std::mt19937 rng(22);
+  cv::Mat repeat = cv::Mat::zeros(192, 256, CV_8UC1);
+  sparse_random(rng, 25, 25, 40, 5).copyTo(repeat(cv::Rect(120, 80, 25, 25)));
+  sparse_random(rng, 25, 25, 40, 5).copyTo(repeat(cv::Rect(10, 20, 25, 25)));
+  cv::Mat teach = cv::Mat::zeros(192, 256, CV_8UC1);
+  repeat(cv::Rect(120, 80, 25, 25)).copyTo(teach(cv::Rect(90, 80, 25, 25)));
+  AroiParams ap;
+  RepeatFeatures rf = make_repeat_features(repeat, ap);
+  ASSERT_EQ(rf.templates.size(), 2u);
+  const TeachFeatures tf(teach, 25, 12);
+  size_t inner = rf.templates[0].roi.col == 120 ? 0 : 1, edge = 1 - inner;
+  ASSERT_EQ(rf.templates[edge].roi.col, 10);
+  EXPECT_LT(aroi_similarity(tf, rf, inner, BorderMode::zero_pad), 0.5f);
+  move_neighbourhoods(rf, -30);
+  EXPECT_EQ(rf.neighbourhood_dx, -30);
+  EXPECT_EQ(rf.templates[inner].roi.col, 90);
+  EXPECT_EQ(rf.templates[inner].repeat_col, 120);
+  EXPECT_EQ(rf.templates[edge].roi.col, 0);  // 10 - 30 clamped to the image
+  EXPECT_NEAR(aroi_similarity(tf, rf, inner, BorderMode::zero_pad), 1.0f, 1e-5);
+  for (NccKernel k : {NccKernel::float_simd, NccKernel::automatic}) {
+    const TeachFeatures tk(teach, 25, 12, k);
+    EXPECT_NEAR(aroi_similarity(tk, rf, inner, BorderMode::clip, k), 1.0f, 1e-5) << kernel_name(k);
+  }
+  // Moving again starts from the aROI's own column, not from the moved one.
+  move_neighbourhoods(rf, 0);
+  EXPECT_EQ(rf.templates[inner].roi.col, 120);
+  EXPECT_EQ(rf.templates[edge].roi.col, 10);
+}
+
 TEST(Shift, LikelihoodEqualsDirectFormula) {
   std::mt19937 rng(22);
   const int W = 64, H = 20, wc = 8;

@@ -22,6 +22,12 @@ void Localizer::reset() {
   shift_.reset();
 }
 
+ShiftResult shift_for_pairing(ShiftEstimator& shift, const PairingResult& pairing, const TeachMemory& teach, const cv::Mat& repeat) {
+  if (pairing.standing) return shift.hold();
+  if (!pairing.shift_likelihood.empty() && pairing.shift_likelihood_w_c == shift.w_c()) return shift.push_likelihood(pairing.shift_likelihood);
+  return shift.push(teach.image(static_cast<size_t>(pairing.teach_index)), repeat);
+}
+
 LocalizationResult Localizer::push(const DifferenceImage& repeat) {
   LocalizationResult r;
   r.repeat_first_frame = repeat.first_frame;
@@ -31,7 +37,7 @@ LocalizationResult Localizer::push(const DifferenceImage& repeat) {
   r.pairing = pairing_.push(repeat);
   if (r.pairing.localized && !r.pairing.guess) {  // a guess has a place but no heading to follow
     // A standing robot's J carries no heading evidence: the shift is held like the pairing.
-    r.shift = r.pairing.standing ? shift_.hold() : shift_.push(teach_->image(static_cast<size_t>(r.pairing.teach_index)), repeat.image);
+    r.shift = shift_for_pairing(shift_, r.pairing, *teach_, repeat.image);
     r.has_shift = true;
   }
   return r;

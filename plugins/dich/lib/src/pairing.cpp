@@ -10,6 +10,7 @@
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
+#include "dich/shift.hpp"
 #include "dich/teach_memory.hpp"
 
 namespace dich {
@@ -90,6 +91,8 @@ void PairingTracker::reset() {
   agree_streak_ = 0;
   next_k_ = 0;
   energy_.clear();
+  heading_.clear();
+  neighbourhood_dx_ = 0;
   last_ = PairingResult{};
 }
 
@@ -747,6 +750,7 @@ PairingResult PairingTracker::push(const DifferenceImage& repeat) {
   en.k = next_k_;
   next_k_ += 1;
   en.features = make_repeat_features(repeat.image, aroi_);
+  if (neighbourhood_dx_ != 0) move_neighbourhoods(en.features, neighbourhood_dx_);
   coarse_descriptor(repeat.image, en.coarse);
   en.appearance.resize(static_cast<size_t>(kAppearanceWidth) * kAppearanceHeight);
   appearance_descriptor(repeat.appearance, en.appearance.data());
@@ -757,6 +761,7 @@ PairingResult PairingTracker::push(const DifferenceImage& repeat) {
   res.repeat_index = j_raw;
   res.motion_index = static_cast<std::uint64_t>(history_.back().k);
   res.arois = history_.back().features.templates.size();
+  res.neighbourhood_dx = history_.back().features.neighbourhood_dx;
   const double k = history_.back().k;
   const bool kalman = p_.trend == TrendMode::kalman;
 
@@ -892,6 +897,7 @@ PairingResult PairingTracker::push(const DifferenceImage& repeat) {
   res.predicted = m_ * k + b_;
   res.teach_index = std::clamp<std::int64_t>(std::llround(res.predicted), 0, n - 1);
   res.teach = teach_->info(static_cast<size_t>(res.teach_index));
+  if (p_.follow_heading) follow_heading(repeat.image, res);
   // Similarity column of the current repeat image over the window around the (new) prediction.
   const auto [lo, hi] = window_for(res.predicted);
   res.evaluations += ensure(lo, hi, history_.size() - 1);
@@ -900,6 +906,34 @@ PairingResult PairingTracker::push(const DifferenceImage& repeat) {
   for (std::int64_t i = lo; i < hi; ++i) res.similarity[i - lo] = s_of(history_.back(), i);
   last_ = res;
   return res;
+}
+
+// The heading from the newest pairs: the peak of their summed Eq. 3.15 likelihoods. Where it lies outside the inner
+// half of +-beta (within it the neighbourhood already holds the match, Eq. 3.6 as written), the next J's
+// neighbourhoods are centred on it — but only if the aROIs agree: this J's S at its paired teach image must be
+// higher with the neighbourhoods there than where they are. The shift likelihood alone is not enough: without a
+// common shift (the corridor's fisheye views from two lateral offsets; a turning robot's J's) its peak lies
+// anywhere, and following it would only take the neighbourhoods away from the matches.
+void PairingTracker::follow_heading(const cv::Mat& repeat, PairingResult& res) {
+  const auto ti = static_cast<size_t>(res.teach_index);
+  res.shift_likelihood = shift_likelihood(teach_->image(ti), repeat, p_.heading_w_c);
+  res.shift_likelihood_w_c = p_.heading_w_c;
+  heading_.push_back(res.shift_likelihood);
+  while (heading_.size() > static_cast<size_t>(p_.heading_images)) heading_.pop_front();
+  std::vector<float> sum(res.shift_likelihood.size(), 0.0f);
+  for (const auto& v : heading_)
+    for (size_t q = 0; q < sum.size(); ++q) sum[q] += v[q];
+  const int max_shift = static_cast<int>(sum.size() / 2);
+  const int h = static_cast<int>(std::max_element(sum.begin(), sum.end()) - sum.begin()) - max_shift;
+  const int candidate = 2 * std::abs(h) > sim_.beta ? -h : 0;
+  Entry& e = history_.back();
+  neighbourhood_dx_ = e.features.neighbourhood_dx;
+  if (candidate == neighbourhood_dx_) return;
+  res.evaluations += ensure(res.teach_index, res.teach_index + 1, history_.size() - 1);
+  RepeatFeatures moved = e.features;
+  move_neighbourhoods(moved, candidate);
+  ++res.evaluations;
+  if (similarity(*cache_.get(ti), moved, sim_.border, sim_.kernel) > s_of(e, res.teach_index)) neighbourhood_dx_ = candidate;
 }
 
 // Kalman update with a measured position z (variance r) at the newest column; false (state unchanged) when z

@@ -205,6 +205,7 @@ RepeatFeatures make_repeat_features(const cv::Mat& J, const AroiParams& params) 
   for (const Aroi& a : arois) {
     RepeatFeatures::Template tp;
     tp.roi = a;
+    tp.repeat_col = a.col;
     tp.first_row = static_cast<std::uint32_t>(rf.row_start.size());
     for (int K = 0; K < 4; ++K) tp.first_run[K] = static_cast<std::uint32_t>(rf.runs[K].size());
     dense.assign(static_cast<size_t>(l) * nq, 0u);
@@ -391,6 +392,13 @@ void neighbourhood_ncc(const TeachFeatures& teach, const RepeatFeatures& repeat,
   compute_cross(teach, repeat, k, ks, kernel, acc);
   for_each_ncc(teach, tp, acc.data(), ks, border,
                [&](int dyi, int dxi, float c) { out[dyi * ks.nd + dxi] = c; });
+}
+
+void move_neighbourhoods(RepeatFeatures& rf, int dx) {
+  for (auto& tp : rf.templates) {
+    tp.roi.col = std::clamp(tp.repeat_col + dx, 0, rf.cols - tp.roi.size);
+  }
+  rf.neighbourhood_dx = dx;
 }
 
 float aroi_similarity(const TeachFeatures& teach, const RepeatFeatures& repeat, size_t k, BorderMode border,

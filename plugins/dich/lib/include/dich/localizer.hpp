@@ -13,6 +13,11 @@ namespace dich {
 
 class TeachMemory;
 
+/// The shift step for one pairing: held while the robot stands (no new evidence), else Eq. 3.15-3.17 on the
+/// paired teach J — with the pairing's own Eq. 3.15 vector when it measured one with the estimator's w_c
+/// (PairingParams::follow_heading), so that it is computed once.
+ShiftResult shift_for_pairing(ShiftEstimator& shift, const PairingResult& pairing, const TeachMemory& teach, const cv::Mat& repeat);
+
 struct LocalizationResult {
   PairingResult pairing;
   bool has_shift = false;  ///< shift is computed whenever a pairing exists (also while lost)

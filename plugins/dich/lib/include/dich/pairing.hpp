@@ -79,6 +79,11 @@ struct PairingResult {
   size_t arois = 0;                    ///< aROIs of the current repeat J
   size_t evaluations = 0;              ///< S(i, j) computed this step (the rest came from the cache)
   bool global_search_ran = false;      ///< a global search ran this step
+  int neighbourhood_dx = 0;            ///< follow_heading: teach columns this J's aROI neighbourhoods were moved by
+  /// follow_heading: Eq. 3.15 likelihood of (paired teach J, this J) with w_c = shift_likelihood_w_c, when localized
+  /// and moving (else empty) — the dich.shift stage's own first step, handed on so it is computed once.
+  std::vector<float> shift_likelihood;
+  int shift_likelihood_w_c = 0;
 };
 
 /// One candidate of the last global search (for inspection and tests).
@@ -169,6 +174,9 @@ class PairingTracker {
   bool exhaustive_search() const;  // a short record, searched on the full similarity (exhaustive_below)
   double search_rank(const GlobalCandidate& c) const;  // what the search ranks its candidates by
   void adopt_search_line();  // the trend from the confident search's best line (the search itself leaves it alone)
+  /// follow_heading: measure this J's shift against its paired teach J into res and set the neighbourhood offset
+  /// of the next J from the recent ones.
+  void follow_heading(const cv::Mat& repeat, PairingResult& res);
   void coarse_map(size_t first, std::vector<float>& C) const;
   void appearance_map(size_t first, std::vector<float>& A) const;
   static void zscore_columns(std::vector<float>& M, std::int64_t n, size_t E);
@@ -196,6 +204,8 @@ class PairingTracker {
   double agree_end_ = 0, agree_m_ = 1, agree_k_ = 0;
   double next_k_ = 0;
   std::deque<double> energy_;         // change (sum of J) of the recent moving J's
+  std::deque<std::vector<float>> heading_;  // follow_heading: the newest pairs' shift likelihoods
+  int neighbourhood_dx_ = 0;                // follow_heading: offset of the next J's aROI neighbourhoods
   PairingResult last_;                // the result held while standing
   GlobalSearchReport report_;
 };

@@ -271,6 +271,20 @@ struct PairingParams {
   /// kalman, start of route: before min_columns, the newest column's strongest peak near the prediction (column
   /// z-score at least this) updates the position, so the rate is learnt from the first images. 0 = off.
   double warm_up_min_z = 1.5;
+  /// Follow the heading: centre each repeat J's aROI neighbourhoods (Eq. 3.6 searches +-beta around the aROI's own
+  /// column) on the repeat's recent horizontal shift against its paired teach images, once that shift leaves the
+  /// inner half of the neighbourhood (|h| > beta / 2; within it the neighbourhood already holds the match with a
+  /// margin, and Eq. 3.7 is computed as written). Why: a robot yawed by more than beta J pixels (12 of 256: 3 deg
+  /// of a 60 deg camera) finds no aROI match at the right place, so the pairing fails exactly while the steering
+  /// most needs it (measured on derived repeats shifted by 10 % of the width: within +-5 frames 0.41 dashcam,
+  /// 0.65 simulator). The shift is measured like the dich.shift stage's (Eq. 3.15, heading_w_c), summed over the
+  /// last heading_images pairs, and handed on with the pairing so that the stage need not compute it again.
+  /// Off = the thesis.
+  bool follow_heading = true;
+  /// Eq. 3.15 column width of the heading measurement (J pixels); dich.shift reuses it when its w_c is the same.
+  int heading_w_c = 16;
+  /// Pair likelihoods summed for the heading (the newest pairs: a heading changes within a few images).
+  int heading_images = 3;
   /// RANSAC hypotheses per fit (two points from different repeat columns each).
   int ransac_iterations = 200;
   /// A candidate point is an inlier when |i - (m*j + b)| <= this many teach images.
@@ -324,7 +338,8 @@ struct ShiftParams {
   ShiftStart start = ShiftStart::around_argmax;
   /// Heading tracking: the summed pair vectors are aligned along the line h - r*age that collects the most
   /// likelihood, for rates r up to this many J pixels per image (a drifting heading moves every older pair's
-  /// peak; Eq. 3.16 is the case r = 0). 0 = Eq. 3.16 as written (thesis).
+  /// peak; Eq. 3.16 is the case r = 0). Rates within a few percent of the best one's peak are blended with it
+  /// (softmax), so that two nearly equal rates do not make the shift jump. 0 = Eq. 3.16 as written (thesis).
   double rate_max = 3.0;
   /// Age weighting of the sum: a pair vector k images old counts 0.5^(k / half life). 0 = equal (thesis).
   double half_life = 6.0;

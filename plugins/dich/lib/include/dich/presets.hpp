@@ -8,7 +8,7 @@ namespace dich {
 
 /// Switches every mechanism added after the thesis off, on parameters that keep their Table 5.1 values: the
 /// lambda blend of Eq. 3.12-3.13 with equal-weight fits from the 5th image, no standstill detection, no re-search when lost, a global
-/// search after 10 images, slopes from 0 (where the default lower bound was in force), and Eq. 3.16-3.17 as written (equal weights, no heading alignment). Used by
+/// search after 10 images, slopes from 0 (where the default lower bound was in force), aROI neighbourhoods around their own column (Eq. 3.6), and Eq. 3.16-3.17 as written (equal weights, no heading alignment). Used by
 /// thesis_localizer_params() and by the stages' `preset: thesis`, so the thesis' figures can be reproduced beside
 /// the current defaults.
 inline void apply_thesis_behaviour(LocalizerParams& p) {
@@ -26,6 +26,7 @@ inline void apply_thesis_behaviour(LocalizerParams& p) {
   p.pairing.global.appearance_weight = 0.0;
   p.pairing.global.confirm_searches = 0;
   p.pairing.global.start_check = 0;
+  p.pairing.follow_heading = false;
   p.shift.rate_max = 0.0;
   p.shift.half_life = 0.0;
   p.shift.peak_floor = 0.0;

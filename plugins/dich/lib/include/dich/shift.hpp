@@ -41,6 +41,9 @@ class ShiftEstimator {
  public:
   explicit ShiftEstimator(const ShiftParams& params);
   ShiftResult push(const cv::Mat& teach, const cv::Mat& repeat);
+  /// The same with the pair's Eq. 3.15 vector already computed (shift_likelihood() with this estimator's w_c).
+  ShiftResult push_likelihood(std::vector<float> pair_likelihood);
+  int w_c() const { return p_.w_c; }
   /// The last result again, for a repeat image that shows no motion (the robot stands: no new evidence).
   const ShiftResult& hold() const { return last_; }
   void reset();

@@ -37,7 +37,8 @@ struct SparsePixel {
 /// The aROIs of one repeat J' with their sparse templates (Eq. 3.5 rho ranges).
 struct RepeatFeatures {
   struct Template {
-    Aroi roi;
+    Aroi roi;                     ///< the aROI; roi.col is where its teach neighbourhood is centred (move_neighbourhoods)
+    int repeat_col = 0;           ///< the aROI's column in the repeat J
     std::uint32_t first_row = 0;  ///< index into row_start of this template's l+1 row offsets
     double sum = 0.0;             ///< sum of T
     double mean = 0.0;            ///< mean of T over l^2 pixels
@@ -48,6 +49,7 @@ struct RepeatFeatures {
     std::uint8_t max_value = 0;   ///< largest value of the template
   };
   int rows = 0, cols = 0;  ///< size of J'
+  int neighbourhood_dx = 0;  ///< move_neighbourhoods(): horizontal offset of the teach neighbourhoods (0 = Eq. 3.6)
   std::vector<Template> templates;
   std::vector<SparsePixel> pixels;        ///< all templates' non-zero pixels, row-major per template
   std::vector<std::uint32_t> row_start;   ///< per template: l+1 offsets into pixels, one per template row
@@ -64,6 +66,13 @@ struct RepeatFeatures {
 
 /// Selects the aROIs of J' (Algorithm 1) and prepares their sparse templates.
 RepeatFeatures make_repeat_features(const cv::Mat& J, const AroiParams& params);
+
+/// Moves every aROI's neighbourhood in the teach J by dx columns: template k is then matched around teach column
+/// roi.col + dx instead of roi.col (its roi.col is changed; the template itself stays). A repeat whose content
+/// lies h pixels to the right of the teach's (a yawed robot) finds its matches at dx = -h, which a neighbourhood of
+/// +-beta around its own column misses once |h| > beta. Clamped per template so that the neighbourhood stays
+/// where the teach features are padded (roi.col + dx in [0, cols - l]); rf.neighbourhood_dx records dx.
+void move_neighbourhoods(RepeatFeatures& rf, int dx);
 
 /// One teach J prepared for aROI matching with side l and padding beta: a zero-padded copy in the layout of
 /// the kernel it serves (bytes for the int8 kernels; float rows for the float kernel and for J's with values

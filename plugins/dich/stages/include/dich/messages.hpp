@@ -83,6 +83,7 @@ struct dichflow::MessageTraits<dich::msg::Pairing> {
     f("m_fit", r.m_fit);
     f("b_fit", r.b_fit);
     f("inlier_columns", r.inlier_columns);
+    f("neighbourhood_dx", r.neighbourhood_dx);
   }
 };
 template <>
