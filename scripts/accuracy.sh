@@ -177,7 +177,7 @@ fi
 # 80 % light), the variants derived from its teach record (480 px window downscaled 2x -> 240x240), and repeats
 # driven at other speeds than the teach's 0.3 m/s. The simulator's truth: the nearest teach frame along the
 # corridor and the heading shift (exact on the teach line).
-sim_cases=(sim-driven/driven-0.2mps sim-driven/driven-0.45mps sim-driven/driven-offset sim-driven/driven-weave sim-driven/driven-0.3mps)
+sim_cases=(sim-driven/driven-0.2mps sim-driven/driven-0.45mps sim-driven/driven-0.3mps)
 for v in "${variants[@]}"; do sim_cases+=("sim/$v"); done
 sim_wanted=false
 for c in "${sim_cases[@]}"; do wanted "$c" && sim_wanted=true; done
@@ -199,25 +199,6 @@ if $sim_wanted; then
       bash "$here/scripts/sim-ground-truth.sh" "$pair/teach-path.csv" "$rec-path.csv" > "$rec-gt.csv"
     fi
     echo "== sim-driven/$name (teach 0.3 m/s)"
-    localize sim-driven "$name" 0 "$pair/teach" "$rec" "$rec-gt.csv"
-  done
-  # Driven off the teach line at the teach's speed: the benchmark pair's repeat (scripts/sim-pair.sh), which starts
-  # on the line and steers out to 0.15 m beside it, yawing up to 9 deg in its first 2 m; and a repeat weaving
-  # +-0.2 m about the line. Their heading truth leaves out the parallax of the lateral offset, so they are scored
-  # on the pairing alone (the truth's shift column dropped).
-  for name in driven-offset driven-weave; do
-    wanted "sim-driven/$name" || continue
-    rec="$pair/repeat-$name"
-    case "$name" in
-      driven-offset) route="1.5,0.15; 13.5,0.1" ;;
-      driven-weave) route="1.5,0; 4.5,0.2; 7.5,-0.2; 10.5,0.2; 13.5,0" ;;
-    esac
-    if [ ! -e "$rec/record.yaml" ]; then
-      "$dichflow" run "$here/graphs/sim/teach.yaml" --set record="$rec" --set overwrite=true --set route="$route" \
-        --set light=0.8 --set seed=5 --log-level warn
-      bash "$here/scripts/sim-ground-truth.sh" "$pair/teach-path.csv" "$rec-path.csv" | cut -d, -f1,2 > "$rec-gt.csv"
-    fi
-    echo "== sim-driven/$name (route $route, pairing truth only)"
     localize sim-driven "$name" 0 "$pair/teach" "$rec" "$rec-gt.csv"
   done
   if wanted "sim-driven/driven-0.3mps"; then

@@ -26,7 +26,7 @@ variables:
   slope_max: 3
   global_exhaustive_below: 0
   min_columns: 3            # repeat images before the first trend fit (2016 code: 5)
-  rate_noise: 0.15          # how much the speed along the route may change per image (teach images per repeat image)
+  rate_noise: 0.2           # how much the speed along the route may change per image (teach images per repeat image)
   global_min_confidence: 0.5
   teach_cache: 0            # teach images kept prepared (~1 MB each); 0 = w_t + 32
   shift_w_r: "${w_r}"       # Eq. 3.16 pairs summed by the shift; Table 5.1: the same w_r as the pairing

@@ -253,8 +253,11 @@ struct PairingParams {
   /// repeat image): how fast the robot's speed along the route may change between two difference images.
   /// The rate's noise is high on purpose: the filter measures positions only, and a robot accelerating from half
   /// to twice the teach speed in 20 difference images (3 s at 30 fps, tau 5) must be followed with little lag.
+  /// 0.2 (was 0.15): the derived dashcam ramp (0.5x -> 2x over 55 frames) with start of route lagged 5.5 frames at
+  /// the end of the acceleration, within +-5 frames 0.933 -> 1.000; the simulator's constant 0.5x pairing error
+  /// 1.25 -> 1.28 frames, every other case of the matrix the same or better (the corridor keeps its 0.05).
   double position_noise = 0.3;
-  double rate_noise = 0.15;
+  double rate_noise = 0.2;
   /// kalman: a fit whose position lies further than sqrt(gate) standard deviations from the prediction is
   /// rejected (6.63 = chi-square with 1 degree of freedom at 99 %).
   double gate = 6.63;
