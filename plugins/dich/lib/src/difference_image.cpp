@@ -6,6 +6,10 @@
 
 #include <opencv2/imgproc.hpp>
 
+#if defined(__x86_64__)
+#include <immintrin.h>
+#endif
+
 namespace dich {
 
 cv::Mat luminance(const cv::Mat& frame) {
@@ -132,9 +136,67 @@ cv::Mat area_sum_downscale(const cv::Mat& acc, int width, int height, int levels
   return out;
 }
 
+namespace {
+
+// The threshold table as one range of unchanged current luminances per previous luminance (lo[p] in the first 256
+// bytes, hi[p] in the next 256), or empty where some row is not of that form. The log ratio is monotonic in the
+// current luminance, so every row is (the check keeps the SIMD path exact whatever std::log does).
+std::vector<std::uint8_t> unchanged_ranges(const std::vector<std::uint8_t>& table) {
+  std::vector<std::uint8_t> range(512);
+  for (int p = 0; p < 256; ++p) {
+    const std::uint8_t* row = table.data() + p * 256;
+    int lo = 0;
+    while (lo < 256 && row[lo]) ++lo;
+    if (lo == 256) return {};  // nothing unchanged: not a range
+    int hi = lo;
+    while (hi + 1 < 256 && !row[hi + 1]) ++hi;
+    for (int c = 0; c < 256; ++c)
+      if ((c < lo || c > hi) != (row[c] != 0)) return {};
+    range[p] = static_cast<std::uint8_t>(lo);
+    range[256 + p] = static_cast<std::uint8_t>(hi);
+  }
+  return range;
+}
+
+#if defined(__x86_64__)
+bool cpu_has_vbmi() {
+  __builtin_cpu_init();
+  return __builtin_cpu_supports("avx512bw") && __builtin_cpu_supports("avx512vbmi");
+}
+
+// acc[x] += 1 where cur[x] lies outside the unchanged range of prev[x]: the table lookup for 64 pixels at a time,
+// the two 256-entry range tables held in registers (a byte permutation looks up 128 entries; the high bit of prev
+// picks the half).
+__attribute__((target("avx512f,avx512bw,avx512vbmi"))) void add_changes_vbmi(const std::uint8_t* prev,
+                                                                             const std::uint8_t* cur, std::uint8_t* acc,
+                                                                             int n, const std::uint8_t* range) {
+  const __m512i lo0 = _mm512_loadu_si512(range), lo1 = _mm512_loadu_si512(range + 64);
+  const __m512i lo2 = _mm512_loadu_si512(range + 128), lo3 = _mm512_loadu_si512(range + 192);
+  const __m512i hi0 = _mm512_loadu_si512(range + 256), hi1 = _mm512_loadu_si512(range + 320);
+  const __m512i hi2 = _mm512_loadu_si512(range + 384), hi3 = _mm512_loadu_si512(range + 448);
+  for (int x = 0; x < n; x += 64) {
+    const __mmask64 m = n - x >= 64 ? ~0ULL : (1ULL << (n - x)) - 1;
+    const __m512i p = _mm512_maskz_loadu_epi8(m, prev + x);
+    const __m512i c = _mm512_maskz_loadu_epi8(m, cur + x);
+    const __mmask64 upper = _mm512_movepi8_mask(p);
+    const __m512i lo = _mm512_mask_blend_epi8(upper, _mm512_permutex2var_epi8(lo0, p, lo1), _mm512_permutex2var_epi8(lo2, p, lo3));
+    const __m512i hi = _mm512_mask_blend_epi8(upper, _mm512_permutex2var_epi8(hi0, p, hi1), _mm512_permutex2var_epi8(hi2, p, hi3));
+    const __mmask64 changed = _mm512_cmplt_epu8_mask(c, lo) | _mm512_cmpgt_epu8_mask(c, hi);
+    const __m512i a = _mm512_maskz_loadu_epi8(m, acc + x);
+    _mm512_mask_storeu_epi8(acc + x, m, _mm512_sub_epi8(a, _mm512_movm_epi8(changed)));  // movm: -1 where changed
+  }
+}
+#endif
+
+}  // namespace
+
 DifferenceImageBuilder::DifferenceImageBuilder(const DifferenceParams& params) : params_(params) {
   params_.validate();
   table_ = threshold_table(params_);
+#if defined(__x86_64__)
+  static const bool vbmi = cpu_has_vbmi();
+  if (vbmi) unchanged_range_ = unchanged_ranges(table_);
+#endif
 }
 
 namespace {
@@ -342,6 +404,12 @@ std::optional<DifferenceImage> DifferenceImageBuilder::push(const cv::Mat& frame
     const std::uint8_t* cur = lum.ptr<std::uint8_t>(y);
     const std::uint8_t* prev = previous_.ptr<std::uint8_t>(y);
     std::uint8_t* acc = accumulated_.ptr<std::uint8_t>(y);
+#if defined(__x86_64__)
+    if (!unchanged_range_.empty()) {
+      add_changes_vbmi(prev, cur, acc, cols, unchanged_range_.data());
+      continue;
+    }
+#endif
     for (int x = 0; x < cols; ++x) acc[x] += table[(prev[x] << 8) | cur[x]];
   }
   keep_as_previous();

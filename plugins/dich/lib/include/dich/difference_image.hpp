@@ -92,7 +92,7 @@ void stretch_contrast(const cv::Mat& lum, double gain, cv::Mat& out);
 
 /// Streaming builder: push camera frames, get a J every tau frames (after the first frame).
 /// Not thread-safe; use one builder per stream. Cost per 640x480 frame: one colour conversion plus one
-/// table lookup per pixel (no per-pixel log); the downscale runs once per J.
+/// table lookup per pixel (no per-pixel log; 64 pixels at a time with AVX-512 VBMI); the downscale runs once per J.
 class DifferenceImageBuilder {
  public:
   /// Throws ParameterError if params are invalid.
@@ -124,6 +124,9 @@ class DifferenceImageBuilder {
 
   DifferenceParams params_;
   std::vector<std::uint8_t> table_;  // 256x256, row = previous luminance
+  // The table as ranges: per previous luminance p the current luminances that are unchanged, [lo[p], hi[p]]
+  // (lo = first 256 bytes, hi = the next 256), which SIMD code can look up; empty if the table is not of that form.
+  std::vector<std::uint8_t> unchanged_range_;
   cv::Mat previous_;                 // luminance of the previous frame (camera or J resolution)
   cv::Mat spare_;                    // the luminance buffer before that, refilled by the next frame
   cv::Mat accumulated_;              // sum of the maps of the J in progress (zeroed in place after each J)
