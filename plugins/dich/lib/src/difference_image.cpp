@@ -101,35 +101,44 @@ cv::Mat area_sum_downscale(const cv::Mat& acc, int width, int height, int levels
   CV_Assert(acc.type() == CV_8UC1);
   const int W = acc.cols, H = acc.rows;
   const Taps tx = make_taps(W, width), ty = make_taps(H, height);
-  // Horizontal pass: camera rows x J columns, weights in units of 1/width of a camera pixel.
-  // Scratch kept per thread: a fresh half-megabyte buffer per J cost page faults (glibc returns it to the kernel).
-  thread_local std::vector<std::int32_t> hs;
-  hs.resize(static_cast<size_t>(H) * width);
-  for (int y = 0; y < H; ++y) {
-    const std::uint8_t* row = acc.ptr<std::uint8_t>(y);
-    std::int32_t* out = hs.data() + static_cast<size_t>(y) * width;
-    for (int c = 0; c < width; ++c) {
-      const int* w = tx.weight.data() + tx.offset[c];
-      const std::uint8_t* px = row + tx.start[c];
-      std::int32_t s = 0;
-      for (int k = 0; k < tx.count[c]; ++k) s += w[k] * px[k];
-      out[c] = s;
-    }
-  }
-  cv::Mat out(height, width, CV_8UC1);
-  const long long den = static_cast<long long>(W) * H;  // cell area in (1/width)x(1/height) units
-  std::vector<long long> col(width);
+  // Vertical pass first, on whole camera rows (the inner loop runs along a row, which the compiler vectorises):
+  // J rows x camera columns, weights in units of 1/height of a camera pixel. A column's weights add up to H, so
+  // a sum is at most 255 H. Scratch kept per thread: a fresh buffer per J cost page faults.
+  thread_local std::vector<std::int32_t> vs;
+  vs.resize(static_cast<size_t>(height) * W);
   for (int r = 0; r < height; ++r) {
-    std::fill(col.begin(), col.end(), 0LL);
+    std::int32_t* out = vs.data() + static_cast<size_t>(r) * W;
+    std::fill(out, out + W, 0);
     const int* w = ty.weight.data() + ty.offset[r];
     for (int k = 0; k < ty.count[r]; ++k) {
-      const std::int32_t* in = hs.data() + static_cast<size_t>(ty.start[r] + k) * width;
-      const long long wk = w[k];
-      for (int c = 0; c < width; ++c) col[c] += wk * in[c];
+      const std::uint8_t* in = acc.ptr<std::uint8_t>(ty.start[r] + k);
+      const std::int32_t wk = w[k];
+      for (int x = 0; x < W; ++x) out[x] += wk * in[x];
+    }
+  }
+  // Horizontal pass and the rounding, per J row. The cell sums are exact in 64 bits (at most 255 W H). The
+  // rounding division is done in doubles where that is exact: the numerator x and the divisor 2 den are integers
+  // below 2^53, and the floor of the rounded quotient is the integer quotient q while 2 den (q + 1) < 2^53 (a
+  // quotient that is not an integer lies at least 1 / (2 den) below q + 1). A 64-bit division per J pixel cost
+  // a third of the downscale.
+  cv::Mat out(height, width, CV_8UC1);
+  const long long den = static_cast<long long>(W) * H;  // cell area in (1/width)x(1/height) units
+  const bool exact_in_double = 2.0 * static_cast<double>(den) * (255.0 * levels + 2.0) < 0x1p52;
+  const double den2 = 2.0 * static_cast<double>(den);
+  std::vector<long long> cell(width);
+  for (int r = 0; r < height; ++r) {
+    const std::int32_t* row = vs.data() + static_cast<size_t>(r) * W;
+    for (int c = 0; c < width; ++c) {
+      const int* w = tx.weight.data() + tx.offset[c];
+      const std::int32_t* px = row + tx.start[c];
+      long long s = 0;
+      for (int k = 0; k < tx.count[c]; ++k) s += static_cast<long long>(w[k]) * px[k];
+      cell[c] = s;
     }
     std::uint8_t* o = out.ptr<std::uint8_t>(r);
     for (int c = 0; c < width; ++c) {
-      const long long v = (2 * levels * col[c] + den) / (2 * den);  // round half up
+      const long long x = 2 * levels * cell[c] + den;  // round half up
+      const long long v = exact_in_double ? static_cast<long long>(static_cast<double>(x) / den2) : x / (2 * den);
       o[c] = static_cast<std::uint8_t>(std::min<long long>(v, 255));
     }
   }
