@@ -210,6 +210,46 @@ TEST(Similarity, IntegerKernelsEqualFloatReference) {
   }
 }
 
+// The teach side's window statistics and non-zero mask (vectorised where the CPU allows) against the plain
+// per-window sums, exactly: every NCC the kernels give is built on them.
+TEST(Similarity, TeachWindowStatisticsAndMaskAreExact) {
+  std::mt19937 rng(31);
+  struct Case {
+    int w, h, density, maxv, alpha, beta;
+  };
+  for (const Case c : {Case{256, 192, 40, 30, 12, 12}, Case{97, 61, 10, 5, 4, 7}, Case{50, 33, 70, 255, 3, 0},
+                       Case{64, 48, 0, 1, 2, 3}}) {
+    const cv::Mat J = sparse_random(rng, c.w, c.h, c.density, c.maxv);
+    const int l = 2 * c.alpha + 1;
+    for (NccKernel kernel : {NccKernel::automatic, NccKernel::float_simd}) {
+      const TeachFeatures tf(J, l, c.beta, kernel);
+      const int prow = c.h + 2 * c.beta, pcol = c.w + 2 * c.beta;
+      auto padded = [&](int r, int col) { return at_or_zero(J, r - c.beta, col - c.beta); };
+      for (int r = 0; r < prow + 1; ++r)
+        for (int col = 0; col < static_cast<int>(tf.mask_words_) * 64; ++col) {
+          const bool bit = (tf.row_mask_[static_cast<size_t>(r) * tf.mask_words_ + col / 64] >> (col % 64)) & 1;
+          ASSERT_EQ(bit, r < prow && col < pcol && padded(r, col) != 0) << c.w << "x" << c.h << " row " << r << " col " << col;
+        }
+      const std::int64_t n = static_cast<std::int64_t>(l) * l;
+      for (int r = 0; r + l <= prow; ++r)
+        for (int col = 0; col + l <= pcol; ++col) {
+          std::int64_t a = 0, q = 0;
+          for (int y = 0; y < l; ++y)
+            for (int x = 0; x < l; ++x) {
+              const std::int64_t v = padded(r + y, col + x);
+              a += v;
+              q += v * v;
+            }
+          const std::int64_t var_n = n * q - a * a;
+          const float inv = var_n > 0 ? static_cast<float>(std::sqrt(static_cast<double>(n) / static_cast<double>(var_n))) : 0.0f;
+          const size_t at = static_cast<size_t>(r) * tf.window_stride_ + col;
+          ASSERT_EQ(tf.window_sum_[at], static_cast<float>(a)) << c.w << "x" << c.h << " window " << r << "," << col;
+          ASSERT_EQ(tf.window_inv_[at], inv) << c.w << "x" << c.h << " window " << r << "," << col;
+        }
+    }
+  }
+}
+
 TEST(Similarity, FindsADisplacedPatchAndScoresFlatAsZero) {
   std::mt19937 rng(21);
   cv::Mat repeat = cv::Mat::zeros(192, 256, CV_8UC1);

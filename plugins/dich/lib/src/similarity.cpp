@@ -68,6 +68,48 @@ void cross_terms(const float* __restrict padded, size_t stride, const std::uint6
   }
 }
 
+// Bit c of mask[c / 64]: row[c] != 0, for c < n (the words' other bits 0). Eight bytes at a time: a byte's high
+// bit of ((x & 0x7f..) + 0x7f..) | x is set iff the byte is non-zero, and the multiply gathers the 8 high bits.
+void nonzero_bits(const std::uint8_t* row, int n, std::uint64_t* mask) {
+  std::fill(mask, mask + (n + 63) / 64, 0);
+  int c = 0;
+  for (; c + 8 <= n; c += 8) {
+    std::uint64_t x;
+    std::memcpy(&x, row + c, sizeof x);
+    const std::uint64_t high = (((x & 0x7f7f7f7f7f7f7f7fULL) + 0x7f7f7f7f7f7f7f7fULL) | x) & 0x8080808080808080ULL;
+    const std::uint64_t bits = ((high >> 7) * 0x0102040810204080ULL) >> 56;  // bit i = byte i
+    mask[c >> 6] |= bits << (c & 63);
+  }
+  for (; c < n; ++c) mask[c >> 6] |= static_cast<std::uint64_t>(row[c] != 0) << (c & 63);
+}
+
+// One row of window statistics (Eq. B.10-B.17) from the sums over l rows of the row sums of values (va) and of
+// squares (vq): the window sum and 1 / ||I - mean I|| (0 when flat), n = l^2 (window_stats_row_avx512 does the same
+// 8 windows at a time: computed one window at a time this was half of the rebuild).
+void window_stats_row(const std::int64_t* va, const std::int64_t* vq, int wc, std::int64_t n, float* ws, float* wi) {
+#if defined(__x86_64__)
+  static const bool avx512 =
+      __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512dq") && __builtin_cpu_supports("avx512vl");
+  if (avx512) return window_stats_row_avx512(va, vq, wc, n, ws, wi);
+#endif
+  for (int c = 0; c < wc; ++c) {
+    const std::int64_t var_n = n * vq[c] - va[c] * va[c];  // n^2 * variance, exact in integers
+    ws[c] = static_cast<float>(va[c]);
+    wi[c] = var_n > 0 ? static_cast<float>(std::sqrt(static_cast<double>(n) / static_cast<double>(var_n))) : 0.0f;
+  }
+}
+
+// The column sums of the next window row: v += add - sub (the row sums entering and leaving the l rows).
+DICH_X86_TARGET_CLONES
+void slide_rows(std::int64_t* __restrict va, std::int64_t* __restrict vq, const std::int32_t* __restrict add_a,
+                const std::int32_t* __restrict sub_a, const std::int32_t* __restrict add_q,
+                const std::int32_t* __restrict sub_q, int wc) {
+  for (int c = 0; c < wc; ++c) {
+    va[c] += add_a[c] - sub_a[c];
+    vq[c] += add_q[c] - sub_q[c];
+  }
+}
+
 #if defined(__x86_64__)
 NccKernel detect_kernel() {
   __builtin_cpu_init();
@@ -279,11 +321,8 @@ void TeachFeatures::rebuild(const cv::Mat& J, int l, int beta, NccKernel kernel)
   // Non-zero mask, with spare all-zero rows for the kernels' last passes (see below).
   mask_words_ = static_cast<size_t>(pcol + 63) / 64;
   row_mask_.assign(static_cast<size_t>(prow + kMaxRowsPerPass) * mask_words_, 0);
-  for (int r = 0; r < prow; ++r) {
-    const std::uint8_t* p = pad.ptr<std::uint8_t>(r);
-    std::uint64_t* m = row_mask_.data() + static_cast<size_t>(r) * mask_words_;
-    for (int c = 0; c < pcol; ++c) m[c >> 6] |= static_cast<std::uint64_t>(p[c] != 0) << (c & 63);
-  }
+  for (int r = 0; r < prow; ++r)
+    nonzero_bits(pad.ptr<std::uint8_t>(r), pcol, row_mask_.data() + static_cast<size_t>(r) * mask_words_);
   bytes_.clear();
   padded_.clear();
   if (use == NccKernel::float_simd) {
@@ -340,22 +379,11 @@ void TeachFeatures::rebuild(const cv::Mat& J, int l, int beta, NccKernel kernel)
     }
   const std::int64_t n = static_cast<std::int64_t>(l) * l;
   for (int r = 0;; ++r) {
-    float* ws = window_sum_.data() + static_cast<size_t>(r) * wc;
-    float* wi = window_inv_.data() + static_cast<size_t>(r) * wc;
-    for (int c = 0; c < wc; ++c) {
-      const std::int64_t var_n = n * vq[c] - va[c] * va[c];  // n^2 * variance, exact in integers
-      ws[c] = static_cast<float>(va[c]);
-      wi[c] = var_n > 0 ? static_cast<float>(std::sqrt(static_cast<double>(n) / static_cast<double>(var_n))) : 0.0f;
-    }
+    window_stats_row(va.data(), vq.data(), wc, n, window_sum_.data() + static_cast<size_t>(r) * wc,
+                     window_inv_.data() + static_cast<size_t>(r) * wc);
     if (r + 1 == wr) break;
-    const std::int32_t* add_a = hs.data() + static_cast<size_t>(r + l) * wc;
-    const std::int32_t* sub_a = hs.data() + static_cast<size_t>(r) * wc;
-    const std::int32_t* add_q = hq.data() + static_cast<size_t>(r + l) * wc;
-    const std::int32_t* sub_q = hq.data() + static_cast<size_t>(r) * wc;
-    for (int c = 0; c < wc; ++c) {
-      va[c] += add_a[c] - sub_a[c];
-      vq[c] += add_q[c] - sub_q[c];
-    }
+    slide_rows(va.data(), vq.data(), hs.data() + static_cast<size_t>(r + l) * wc, hs.data() + static_cast<size_t>(r) * wc,
+               hq.data() + static_cast<size_t>(r + l) * wc, hq.data() + static_cast<size_t>(r) * wc, wc);
   }
 }
 

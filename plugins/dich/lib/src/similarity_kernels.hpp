@@ -86,6 +86,11 @@ void cross_terms_vnni512(const std::uint8_t* bytes, size_t bs, int u, int v, int
 float best_ncc_avx512(const std::int32_t* cross, size_t ow, const float* ws, const float* wi, size_t wstride,
                       int dy0, int dy1, int dx0, int dx1, float mean, float inv_t);
 
+// The window statistics of one row of TeachFeatures (see window_stats_row in similarity.cpp), 8 windows a step:
+// the same IEEE operations as the scalar code, so the same floats.
+void window_stats_row_avx512(const std::int64_t* va, const std::int64_t* vq, int wc, std::int64_t n, float* ws,
+                             float* wi);
+
 // similarity_x86_avx2.cpp
 // `group`: template words the kernel may sum in int16 before widening (int16_group).
 void cross_terms_avx2(const std::uint8_t* bytes, size_t bs, int u, int v, int nd, int n16, const TemplateRuns& tr,

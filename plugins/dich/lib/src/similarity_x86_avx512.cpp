@@ -105,6 +105,24 @@ float best_ncc_avx512(const std::int32_t* __restrict cross, size_t ow, const flo
   }
   return _mm512_reduce_max_ps(best);
 }
+
+// n^2 * variance = n vq - va^2 in int64 (exact), then float(sqrt(n / var)) where it is > 0 and 0 elsewhere, and the
+// window sum as a float: vcvtqq2ps, vdivpd, vsqrtpd and vcvtpd2ps round like their scalar forms.
+__attribute__((target("avx512f,avx512dq,avx512vl")))
+void window_stats_row_avx512(const std::int64_t* va, const std::int64_t* vq, int wc, std::int64_t n, float* ws,
+                             float* wi) {
+  const __m512i vn = _mm512_set1_epi64(n);
+  const __m512d nd = _mm512_set1_pd(static_cast<double>(n));
+  for (int c = 0; c < wc; c += 8) {
+    const __mmask8 m = static_cast<__mmask8>(wc - c >= 8 ? 0xFF : (1u << (wc - c)) - 1u);
+    const __m512i a = _mm512_maskz_loadu_epi64(m, va + c), q = _mm512_maskz_loadu_epi64(m, vq + c);
+    const __m512i var = _mm512_sub_epi64(_mm512_mullo_epi64(vn, q), _mm512_mullo_epi64(a, a));
+    const __mmask8 positive = _mm512_cmpgt_epi64_mask(var, _mm512_setzero_si512());
+    const __m512d inv = _mm512_maskz_sqrt_pd(positive, _mm512_maskz_div_pd(positive, nd, _mm512_cvtepi64_pd(var)));
+    _mm256_mask_storeu_ps(ws + c, m, _mm512_cvtepi64_ps(a));
+    _mm256_mask_storeu_ps(wi + c, m, _mm512_cvtpd_ps(inv));
+  }
+}
 #pragma GCC diagnostic pop
 
 }  // namespace dich::detail
