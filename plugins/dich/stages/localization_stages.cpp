@@ -126,9 +126,14 @@ void PairingStage::process(ProcessContext& ctx) {
                                "] but the teach memory with [" + memory_->params().describe() +
                                "]: give dich.difference_image and dich.teach_memory the same parameters");
     tracker_ = std::make_unique<dich::PairingTracker>(memory_->memory(), in.params, similarity_, pairing_);
+    aroi_params_ = in.params;
   }
+  // The aROIs dich.arois selected are the tracker's own when made with the same parameters (the tracker was made
+  // with the first message's): not selected a second time.
+  const bool same = in.params.alpha == aroi_params_.alpha && in.params.max_count == aroi_params_.max_count &&
+                    in.params.cutoff == aroi_params_.cutoff;
   dich::msg::Pairing out;
-  out.result = tracker_->push(in.difference->j);
+  out.result = tracker_->push(in.difference->j, same ? &in.arois : nullptr);
   report_status(out.result);
   out.repeat = in.difference;
   out.teach_count = static_cast<std::int64_t>(memory_->memory()->size());

@@ -47,6 +47,7 @@ class PairingStage : public dichflow::Stage {
   dich::SimilarityParams similarity_;
   dich::PairingParams pairing_;
   std::unique_ptr<dich::PairingTracker> tracker_;
+  dich::AroiParams aroi_params_;  // the tracker's (those of the first aROIs it got)
   // Status changes are logged (found, lost, tracking again), never every image.
   dich::PairingStatus last_status_ = dich::PairingStatus::warming_up;
   bool said_searching_ = false;

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <random>
 #include <string>
 #include <vector>
@@ -16,6 +17,7 @@
 #include <sys/auxv.h>
 #endif
 
+#include "dich/aroi.hpp"
 #include "dich/shift.hpp"
 #include "dich/similarity.hpp"
 
@@ -248,6 +250,33 @@ TEST(Similarity, TeachWindowStatisticsAndMaskAreExact) {
         }
     }
   }
+}
+
+// The repeat features from aROIs selected beforehand (the dich.arois stage's) are those it selects itself.
+TEST(Similarity, RepeatFeaturesFromGivenAroisEqualSelectingThem) {
+  std::mt19937 rng(32);
+  AroiParams ap;
+  const cv::Mat J = sparse_random(rng, 256, 192, 40, 30);
+  const RepeatFeatures a = make_repeat_features(J, ap), b = make_repeat_features(J, select_arois(J, ap), ap);
+  ASSERT_FALSE(a.templates.empty());
+  ASSERT_EQ(a.templates.size(), b.templates.size());
+  for (size_t k = 0; k < a.templates.size(); ++k) {
+    const auto &x = a.templates[k], &y = b.templates[k];
+    EXPECT_TRUE(x.roi.row == y.roi.row && x.roi.col == y.roi.col && x.roi.size == y.roi.size && x.first_row == y.first_row);
+    EXPECT_TRUE(x.sum == y.sum && x.mean == y.mean && x.inv_norm == y.inv_norm && x.small == y.small && x.max_value == y.max_value);
+    for (int K = 0; K < 4; ++K) EXPECT_TRUE(x.first_run[K] == y.first_run[K] && x.run_count[K] == y.run_count[K]);
+  }
+  ASSERT_EQ(a.pixels.size(), b.pixels.size());
+  for (size_t q = 0; q < a.pixels.size(); ++q)
+    EXPECT_TRUE(a.pixels[q].row == b.pixels[q].row && a.pixels[q].col == b.pixels[q].col && a.pixels[q].value == b.pixels[q].value);
+  EXPECT_EQ(a.row_start, b.row_start);
+  for (int K = 0; K < 4; ++K) {
+    ASSERT_EQ(a.runs[K].size(), b.runs[K].size());
+    for (size_t q = 0; q < a.runs[K].size(); ++q)
+      EXPECT_EQ(std::memcmp(&a.runs[K][q], &b.runs[K][q], sizeof(RepeatFeatures::QuadRun)), 0);
+  }
+  std::vector<Aroi> outside{Aroi{190, 0, ap.side(), 1}};
+  EXPECT_THROW(make_repeat_features(J, outside, ap), InputError);
 }
 
 TEST(Similarity, FindsADisplacedPatchAndScoresFlatAsZero) {

@@ -713,7 +713,7 @@ PairingTracker::StartVerdict PairingTracker::judge_start(double prior, bool conf
   return start <= base && best > base ? StartVerdict::beaten : StartVerdict::open;
 }
 
-PairingResult PairingTracker::push(const DifferenceImage& repeat) {
+PairingResult PairingTracker::push(const DifferenceImage& repeat, const std::vector<Aroi>* arois) {
   if (repeat.image.type() != CV_8UC1 || repeat.image.cols != teach_->width() || repeat.image.rows != teach_->height())
     throw InputError("pairing: repeat J must be CV_8UC1 " + std::to_string(teach_->width()) + "x" +
                      std::to_string(teach_->height()) + " like the teach J's");
@@ -749,7 +749,7 @@ PairingResult PairingTracker::push(const DifferenceImage& repeat) {
   en.j = j_raw;
   en.k = next_k_;
   next_k_ += 1;
-  en.features = make_repeat_features(repeat.image, aroi_);
+  en.features = arois ? make_repeat_features(repeat.image, *arois, aroi_) : make_repeat_features(repeat.image, aroi_);
   if (neighbourhood_dx_ != 0) move_neighbourhoods(en.features, neighbourhood_dx_);
   coarse_descriptor(repeat.image, en.coarse);
   en.appearance.resize(static_cast<size_t>(kAppearanceWidth) * kAppearanceHeight);

@@ -236,11 +236,20 @@ void check_compatible(const TeachFeatures& t, const RepeatFeatures& rf) {
 }  // namespace
 
 RepeatFeatures make_repeat_features(const cv::Mat& J, const AroiParams& params) {
+  return make_repeat_features(J, select_arois(J, params), params);
+}
+
+RepeatFeatures make_repeat_features(const cv::Mat& J, const std::vector<Aroi>& arois, const AroiParams& params) {
+  if (J.type() != CV_8UC1) throw InputError("repeat features: J must be CV_8UC1");
+  const int l = params.side();
+  for (const Aroi& a : arois)
+    if (a.size != l || a.row < 0 || a.col < 0 || a.row + l > J.rows || a.col + l > J.cols)
+      throw InputError("repeat features: an aROI of side " + std::to_string(a.size) + " at (" + std::to_string(a.row) +
+                       ", " + std::to_string(a.col) + ") does not fit J (" + std::to_string(J.cols) + "x" +
+                       std::to_string(J.rows) + ", side " + std::to_string(l) + ")");
   RepeatFeatures rf;
   rf.rows = J.rows;
   rf.cols = J.cols;
-  const std::vector<Aroi> arois = select_arois(J, params);
-  const int l = params.side();
   const double n = static_cast<double>(l) * l;
   const int nq = (l + 3) / 4;
   std::vector<std::uint32_t> dense;  // one template's words, [q * l + r]

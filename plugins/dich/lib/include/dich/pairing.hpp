@@ -117,8 +117,9 @@ class PairingTracker {
                  const PairingParams& pairing);
 
   /// Adds repeat J'_j (j = number of previous pushes) and returns its pairing. Throws InputError if the J's
-  /// size differs from the teach J's.
-  PairingResult push(const DifferenceImage& repeat);
+  /// size differs from the teach J's. arois: its aROIs when already selected with this tracker's AroiParams
+  /// (select_arois), else they are selected here.
+  PairingResult push(const DifferenceImage& repeat, const std::vector<Aroi>* arois = nullptr);
 
   /// Forget the repeat stream (trend back to the initial mode).
   void reset();

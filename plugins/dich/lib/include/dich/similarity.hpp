@@ -66,6 +66,8 @@ struct RepeatFeatures {
 
 /// Selects the aROIs of J' (Algorithm 1) and prepares their sparse templates.
 RepeatFeatures make_repeat_features(const cv::Mat& J, const AroiParams& params);
+/// The same from the aROIs select_arois(J, params) gave (the dich.arois stage's), without selecting them again.
+RepeatFeatures make_repeat_features(const cv::Mat& J, const std::vector<Aroi>& arois, const AroiParams& params);
 
 /// Moves every aROI's neighbourhood in the teach J by dx columns: template k is then matched around teach column
 /// roi.col + dx instead of roi.col (its roi.col is changed; the template itself stays). A repeat whose content
