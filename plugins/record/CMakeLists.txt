@@ -31,6 +31,7 @@ add_library(record_core STATIC
   lib/src/writer.cpp
   lib/src/reader.cpp
   lib/src/convert.cpp
+  lib/src/luminance.cpp
   lib/src/video.cpp)
 target_include_directories(record_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/lib/include)
 target_link_libraries(record_core
@@ -44,7 +45,7 @@ set_target_properties(record_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
 if(DICHFLOW_BUILD_TESTS)
   dichflow_add_gtest(record_core_tests
     SOURCES tests/record_roundtrip_test.cpp tests/record_errors_test.cpp tests/record_convert_test.cpp tests/record_video_test.cpp
-    LIBS record_core opencv_imgcodecs opencv_videoio
+    LIBS record_core opencv_imgcodecs opencv_imgproc opencv_videoio
     LABELS record
     TIMEOUT 120)
 endif()

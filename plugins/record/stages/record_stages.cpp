@@ -161,7 +161,7 @@ class Reader : public dichflow::Stage {
     return true;
   }
   static void to_luminance(const cv::Mat& frame, cv::Mat& out) {
-    if (frame.channels() == 3) cv::cvtColor(frame, out, cv::COLOR_BGR2GRAY);
+    if (frame.channels() == 3) rec::bgr_to_luminance(frame, out);  // = cv::cvtColor(COLOR_BGR2GRAY), faster
     else if (frame.channels() == 4) cv::cvtColor(frame, out, cv::COLOR_BGRA2GRAY);
     else frame.copyTo(out);
   }

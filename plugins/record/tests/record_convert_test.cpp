@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
 #include "dichflow/record/convert.hpp"
@@ -25,6 +26,28 @@ cv::Mat smooth_frame(int i, int width = 160, int height = 120) {
     }
   }
   return m;
+}
+
+// bgr_to_luminance gives cvtColor's grey for every one of the 2^24 colours, at every row width (the vector loop's
+// tail) and for a view into a larger image.
+TEST(RecordLuminance, EqualsCvtColorForEveryColour) {
+  cv::Mat all(4096, 4096, CV_8UC3);
+  for (int i = 0; i < 4096 * 4096; ++i) {
+    all.data[3 * i] = static_cast<uchar>(i);
+    all.data[3 * i + 1] = static_cast<uchar>(i >> 8);
+    all.data[3 * i + 2] = static_cast<uchar>(i >> 16);
+  }
+  cv::Mat ref, got;
+  cv::cvtColor(all, ref, cv::COLOR_BGR2GRAY);
+  bgr_to_luminance(all, got);
+  ASSERT_EQ(got.type(), CV_8UC1);
+  EXPECT_EQ(cv::countNonZero(got != ref), 0);
+  for (int width = 1; width <= 40; ++width) {
+    const cv::Mat view = all(cv::Rect(7 * width, 3, width, 5));  // not continuous
+    cv::cvtColor(view, ref, cv::COLOR_BGR2GRAY);
+    bgr_to_luminance(view, got);
+    ASSERT_EQ(cv::countNonZero(got != ref), 0) << "width " << width;
+  }
 }
 
 TEST(RecordConvert, ImportsAVideoFile) {
