@@ -125,12 +125,21 @@ std::vector<float> ShiftEstimator::aligned_sum(double& best_rate) const {
       const double off = rate * a;
       const int whole = static_cast<int>(std::floor(off));
       const float frac = static_cast<float>(off - whole);
-      for (size_t x = 0; x < len; ++x) {
-        const std::int64_t s0 = static_cast<std::int64_t>(x) - whole, s1 = s0 - 1;
-        const float v0 = s0 >= 0 && s0 < static_cast<std::int64_t>(len) ? v[static_cast<size_t>(s0)] : 0.0f;
-        const float v1 = s1 >= 0 && s1 < static_cast<std::int64_t>(len) ? v[static_cast<size_t>(s1)] : 0.0f;
-        sum[x] += w * ((1.0f - frac) * v0 + frac * v1);
-      }
+      const std::int64_t n = static_cast<std::int64_t>(len);
+      auto add = [&](std::int64_t x) {
+        const std::int64_t s0 = x - whole, s1 = s0 - 1;
+        const float v0 = s0 >= 0 && s0 < n ? v[static_cast<size_t>(s0)] : 0.0f;
+        const float v1 = s1 >= 0 && s1 < n ? v[static_cast<size_t>(s1)] : 0.0f;
+        sum[static_cast<size_t>(x)] += w * ((1.0f - frac) * v0 + frac * v1);
+      };
+      // Where both samples lie inside v, the same sum without the bounds checks, a loop the compiler vectorises
+      // (the same operations per element, so the same floats).
+      const std::int64_t lo = std::clamp<std::int64_t>(whole + 1, 0, n), hi = std::clamp<std::int64_t>(n + whole, lo, n);
+      for (std::int64_t x = 0; x < lo; ++x) add(x);
+      const float* in = v.data();
+      float* out = sum.data();
+      for (std::int64_t x = lo; x < hi; ++x) out[x] += w * ((1.0f - frac) * in[x - whole] + frac * in[x - whole - 1]);
+      for (std::int64_t x = hi; x < n; ++x) add(x);
     }
     peaks[static_cast<size_t>(q + steps)] = *std::max_element(sum.begin(), sum.end());
   }
