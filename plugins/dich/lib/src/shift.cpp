@@ -14,19 +14,39 @@ namespace {
 typedef float v16f __attribute__((vector_size(64)));
 
 // acc[x] += t * row[x] for every non-zero teach pixel of a block: the cross terms of all offsets at once,
-// 16 offsets at a time so the accumulator stays in a register. acc holds ceil(nx/16)*16 floats and every
-// repeat row has 16 floats of slack, so the last chunk needs no bounds check.
+// 16 offsets at a time so the accumulators stay in registers, 8 such chunks per walk over the pixels (a pixel's
+// value and row address are read once per 128 offsets). Each offset still adds the pixels' products in pixel
+// order, so the sums are those of one chunk at a time. acc holds ceil(nx/16)*16 floats and every repeat row has
+// 16 floats of slack, so the last chunk needs no bounds check. start[q]: the offset of pixel q's repeat row
+// start plus its column.
 DICH_X86_TARGET_CLONES
-void block_cross(const float* __restrict rep, size_t stride, const int* __restrict rows, const int* __restrict cols,
-                 const float* __restrict vals, size_t count, int nx, float* __restrict acc) {
-  for (int x = 0; x < nx; x += 16) {
+void block_cross(const float* __restrict rep, const std::size_t* __restrict start, const float* __restrict vals,
+                 size_t count, int nx, float* __restrict acc) {
+  constexpr int kGroup = 8;
+  const int chunks = (nx + 15) / 16;
+  int c0 = 0;
+  for (; c0 + kGroup <= chunks; c0 += kGroup) {
+    v16f a[kGroup] = {};
+    for (size_t q = 0; q < count; ++q) {
+      const float t = vals[q];
+      const float* p = rep + start[q] + 16 * c0;
+#pragma GCC unroll 8
+      for (int c = 0; c < kGroup; ++c) {
+        v16f r;
+        __builtin_memcpy(&r, p + 16 * c, sizeof r);
+        a[c] += t * r;
+      }
+    }
+    for (int c = 0; c < kGroup; ++c) __builtin_memcpy(acc + 16 * (c0 + c), &a[c], sizeof a[c]);
+  }
+  for (; c0 < chunks; ++c0) {
     v16f a = {};
     for (size_t q = 0; q < count; ++q) {
       v16f r;
-      __builtin_memcpy(&r, rep + static_cast<size_t>(rows[q]) * stride + cols[q] + x, sizeof r);
+      __builtin_memcpy(&r, rep + start[q] + 16 * c0, sizeof r);
       a += vals[q] * r;
     }
-    __builtin_memcpy(acc + x, &a, sizeof a);
+    __builtin_memcpy(acc + 16 * c0, &a, sizeof a);
   }
 }
 
@@ -68,24 +88,28 @@ std::vector<float> shift_likelihood(const cv::Mat& teach, const cv::Mat& repeat,
   const int blocks = W / w_c;
   std::vector<std::vector<float>> block_ncc(static_cast<size_t>(blocks));
   tbb::parallel_for(0, blocks, [&](int k) {
-    std::vector<int> rows, cols;
-    std::vector<float> vals, acc((nx + 15) / 16 * 16, 0.0f);
-    double a = 0, b = 0;
+    // The block's non-zero pixels, without a branch per pixel (their pattern is unpredictable): every pixel is
+    // written and the count advances past the non-zero ones. The sums in integers: the same values as summing in
+    // doubles (integers far below 2^53), without a chain of floating-point adds.
+    std::vector<std::size_t> start(static_cast<size_t>(H) * w_c);
+    std::vector<float> vals(start.size()), acc((nx + 15) / 16 * 16, 0.0f);
+    size_t count = 0;
+    std::int64_t sum = 0, sum_sq = 0;
     for (int r = 0; r < H; ++r) {
       const std::uint8_t* p = teach.ptr<std::uint8_t>(r) + k * w_c;
-      for (int c = 0; c < w_c; ++c)
-        if (p[c]) {
-          rows.push_back(r);
-          cols.push_back(c);
-          vals.push_back(p[c]);
-          a += p[c];
-          b += double(p[c]) * p[c];
-        }
+      for (int c = 0; c < w_c; ++c) {
+        start[count] = static_cast<std::size_t>(r) * stride + static_cast<std::size_t>(c);
+        vals[count] = p[c];
+        count += p[c] != 0;
+        sum += p[c];
+        sum_sq += p[c] * p[c];
+      }
     }
+    const double a = static_cast<double>(sum), b = static_cast<double>(sum_sq);
     const double var_n = n * b - a * a;
     if (var_n < 0.5) return;  // flat teach column: NCC 0 at every offset
     const double inv_t = std::sqrt(n / var_n), mean_t = a / n;
-    block_cross(rep.data(), stride, rows.data(), cols.data(), vals.data(), vals.size(), nx, acc.data());
+    block_cross(rep.data(), start.data(), vals.data(), count, nx, acc.data());
     std::vector<float>& out = block_ncc[static_cast<size_t>(k)];
     out.resize(static_cast<size_t>(nx));
     for (int x = 0; x < nx; ++x) out[x] = static_cast<float>((acc[x] - mean_t * sum_r[x]) * inv_t * inv_r[x]);
