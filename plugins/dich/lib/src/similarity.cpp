@@ -450,6 +450,18 @@ float aroi_similarity(const TeachFeatures& teach, const RepeatFeatures& repeat, 
   kernel = resolve_kernel(kernel);
   if (kernel != NccKernel::float_simd) {
     thread_local std::vector<std::int32_t> iacc;
+    {
+      // The epilogue's window statistics, fetched while the cross terms are computed (they come from L2 or L3:
+      // every cell meets another teach image), instead of when the epilogue waits for them.
+      const size_t w0 = static_cast<size_t>(tp.roi.row) * teach.window_stride_ + tp.roi.col;
+      for (int dy = 0; dy < ks.nd; ++dy) {
+        const size_t w = w0 + static_cast<size_t>(dy) * teach.window_stride_;
+        for (int x = 0; x < ks.nd; x += 16) {
+          __builtin_prefetch(teach.window_sum_.data() + w + x);
+          __builtin_prefetch(teach.window_inv_.data() + w + x);
+        }
+      }
+    }
     if (compute_cross_int(teach, repeat, k, ks, kernel, iacc)) {
       const int u = tp.roi.row, v = tp.roi.col, beta = teach.beta_, l = teach.l_;
       int dy0 = 0, dy1 = ks.nd, dx0 = 0, dx1 = ks.nd;
