@@ -181,8 +181,16 @@ TEST(Similarity, IntegerKernelsEqualFloatReference) {
       return k == NccKernel::avx2 ? tf_avx2 : k == NccKernel::vnni512 ? tf_vnni : k == NccKernel::avxvnni ? tf_avxvnni
            : k == NccKernel::neon_dotprod ? tf_neon : tf;
     };
-    const RepeatFeatures rf = make_repeat_features(repeat, ap);
+    // So are the repeat features (the word lists of the kernel they are made for).
+    const RepeatFeatures rf = make_repeat_features(repeat, ap, NccKernel::float_simd);
+    std::vector<RepeatFeatures> repeat_by_kernel;  // indexed by NccKernel
+    for (int k = 0; k <= static_cast<int>(NccKernel::neon_dotprod); ++k)
+      repeat_by_kernel.push_back(make_repeat_features(repeat, ap, static_cast<NccKernel>(k)));
     ASSERT_FALSE(rf.templates.empty());
+    const bool int8 = resolve_kernel(NccKernel::automatic) != NccKernel::float_simd;
+    if (int8 && tf.small_ && rf.templates[0].small && rf.templates[0].inv_norm > 0) {
+      EXPECT_THROW(aroi_similarity(tf, rf, 0, BorderMode::zero_pad), InputError);  // float features, int8 kernel
+    }
     EXPECT_EQ(tf.small_, c.maxv <= 127);
     EXPECT_TRUE(tf_float.bytes_.empty());
     EXPECT_EQ(tf.padded_.empty(), tf.small_ && resolve_kernel(NccKernel::automatic) != NccKernel::float_simd);
@@ -195,7 +203,8 @@ TEST(Similarity, IntegerKernelsEqualFloatReference) {
                             NccKernel::automatic}) {
           // A kernel this CPU lacks falls back to one of the others (checked above), already compared here.
           if (kernel != NccKernel::automatic && resolve_kernel(kernel) != kernel) continue;
-          neighbourhood_ncc(features_for(kernel), rf, k, border, got.data(), kernel);
+          const RepeatFeatures& rk = repeat_by_kernel[static_cast<size_t>(kernel)];
+          neighbourhood_ncc(features_for(kernel), rk, k, border, got.data(), kernel);
           for (int o = 0; o < nd * nd; ++o) {
             if (std::isnan(ref[o])) {
               ASSERT_TRUE(std::isnan(got[o]));
@@ -205,7 +214,7 @@ TEST(Similarity, IntegerKernelsEqualFloatReference) {
                                       << " offset " << o << " kernel " << kernel_name(kernel);
           }
           // The int8 paths have their own vector epilogue (fused multiply-add rounding may differ by an ulp).
-          EXPECT_NEAR(aroi_similarity(features_for(kernel), rf, k, border, kernel),
+          EXPECT_NEAR(aroi_similarity(features_for(kernel), rk, k, border, kernel),
                       aroi_similarity(tf_float, rf, k, border, NccKernel::float_simd), 1e-6);
         }
       }

@@ -749,7 +749,8 @@ PairingResult PairingTracker::push(const DifferenceImage& repeat, const std::vec
   en.j = j_raw;
   en.k = next_k_;
   next_k_ += 1;
-  en.features = arois ? make_repeat_features(repeat.image, *arois, aroi_) : make_repeat_features(repeat.image, aroi_);
+  en.features = arois ? make_repeat_features(repeat.image, *arois, aroi_, sim_.kernel)
+                      : make_repeat_features(repeat.image, aroi_, sim_.kernel);
   if (neighbourhood_dx_ != 0) move_neighbourhoods(en.features, neighbourhood_dx_);
   coarse_descriptor(repeat.image, en.coarse);
   en.appearance.resize(static_cast<size_t>(kAppearanceWidth) * kAppearanceHeight);

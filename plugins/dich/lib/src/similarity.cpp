@@ -157,11 +157,32 @@ void for_each_ncc(const TeachFeatures& t, const RepeatFeatures::Template& tp, co
   }
 }
 
+const char* kernel_name(NccKernel k) {
+  switch (k) {
+    case NccKernel::automatic: return "automatic";
+    case NccKernel::float_simd: return "float_simd";
+    case NccKernel::avx2: return "avx2";
+    case NccKernel::vnni512: return "vnni512";
+    case NccKernel::avxvnni: return "avxvnni";
+    case NccKernel::neon_dotprod: return "neon_dotprod";
+  }
+  return "?";
+}
+
+// The int8 kernel (resolved) must find the word lists it reads: segments for vnni512, runs for the others.
+void check_words_for(const RepeatFeatures& rf, NccKernel kernel) {
+  const bool want_segments = kernel == NccKernel::vnni512, have_segments = rf.kernel == NccKernel::vnni512;
+  if (want_segments != have_segments || rf.kernel == NccKernel::float_simd)
+    throw InputError(std::string("similarity: these repeat features were prepared for the ") + kernel_name(rf.kernel) +
+                     " kernel, not for " + kernel_name(kernel) + ": build them for the kernel that runs");
+}
+
 // int8 path: int32 cross terms in iacc (rows of 2*n_chunks*16 offsets); false when it does not apply.
 bool compute_cross_int(const TeachFeatures& t, const RepeatFeatures& rf, size_t k, Kernel ks, NccKernel kernel,
                        std::vector<std::int32_t>& iacc) {
   const auto& tp = rf.templates[k];
   if (kernel == NccKernel::float_simd || !t.small_ || !tp.small || t.bytes_.empty()) return false;
+  check_words_for(rf, kernel);
   // Rows rounded up to whole passes; the padding rows are computed (from the spare rows) and dropped.
   const int n16 = 2 * ks.n_chunks;
   const int rows = (ks.nd + kMaxRowsPerPass - 1) / kMaxRowsPerPass * kMaxRowsPerPass + kMaxRowsPerPass;
@@ -170,6 +191,13 @@ bool compute_cross_int(const TeachFeatures& t, const RepeatFeatures& rf, size_t 
   for (int K = 0; K < 4; ++K) {
     tr.run[K] = rf.runs[K].data() + tp.first_run[K];
     tr.count[K] = tp.run_count[K];
+  }
+  tr.segment = rf.segments.data() + tp.first_segment;
+  tr.segments = tp.segment_count;
+  tr.segment_words = rf.segment_words.data();
+  for (int K = 0; K < 3; ++K) {
+    tr.stretch_run[K] = rf.stretch_runs[K].data() + tp.first_stretch_run[K];
+    tr.stretch_count[K] = tp.stretch_run_count[K];
   }
   switch (kernel) {
 #if defined(__x86_64__)
@@ -235,11 +263,12 @@ void check_compatible(const TeachFeatures& t, const RepeatFeatures& rf) {
 
 }  // namespace
 
-RepeatFeatures make_repeat_features(const cv::Mat& J, const AroiParams& params) {
-  return make_repeat_features(J, select_arois(J, params), params);
+RepeatFeatures make_repeat_features(const cv::Mat& J, const AroiParams& params, NccKernel kernel) {
+  return make_repeat_features(J, select_arois(J, params), params, kernel);
 }
 
-RepeatFeatures make_repeat_features(const cv::Mat& J, const std::vector<Aroi>& arois, const AroiParams& params) {
+RepeatFeatures make_repeat_features(const cv::Mat& J, const std::vector<Aroi>& arois, const AroiParams& params,
+                                    NccKernel kernel) {
   if (J.type() != CV_8UC1) throw InputError("repeat features: J must be CV_8UC1");
   const int l = params.side();
   for (const Aroi& a : arois)
@@ -250,6 +279,10 @@ RepeatFeatures make_repeat_features(const cv::Mat& J, const std::vector<Aroi>& a
   RepeatFeatures rf;
   rf.rows = J.rows;
   rf.cols = J.cols;
+  rf.kernel = resolve_kernel(kernel);
+  // Only the word lists of the kernel that will run: the two kinds hold the same words, in as much memory as the
+  // rest of the features.
+  const bool segments = rf.kernel == NccKernel::vnni512, runs = !segments && rf.kernel != NccKernel::float_simd;
   const double n = static_cast<double>(l) * l;
   const int nq = (l + 3) / 4;
   std::vector<std::uint32_t> dense;  // one template's words, [q * l + r]
@@ -259,6 +292,8 @@ RepeatFeatures make_repeat_features(const cv::Mat& J, const std::vector<Aroi>& a
     tp.repeat_col = a.col;
     tp.first_row = static_cast<std::uint32_t>(rf.row_start.size());
     for (int K = 0; K < 4; ++K) tp.first_run[K] = static_cast<std::uint32_t>(rf.runs[K].size());
+    tp.first_segment = static_cast<std::uint32_t>(rf.segments.size());
+    for (int K = 0; K < 3; ++K) tp.first_stretch_run[K] = static_cast<std::uint32_t>(rf.stretch_runs[K].size());
     dense.assign(static_cast<size_t>(l) * nq, 0u);
     for (int r = 0; r < l; ++r) {
       const std::uint8_t* p = J.ptr<std::uint8_t>(a.row + r) + a.col;
@@ -270,7 +305,7 @@ RepeatFeatures make_repeat_features(const cv::Mat& J, const std::vector<Aroi>& a
     }
     for (int q = 0; q < nq; ++q) {  // maximal vertical runs of non-zero words, cut into pieces of at most 4
       const std::uint32_t* col = dense.data() + static_cast<size_t>(q) * l;
-      for (int r = 0; r < l;) {
+      for (int r = 0; runs && r < l;) {
         if (!col[r]) {
           ++r;
           continue;
@@ -282,8 +317,30 @@ RepeatFeatures make_repeat_features(const cv::Mat& J, const std::vector<Aroi>& a
         rf.runs[K - 1].push_back(run);
         r += K;
       }
+      for (int r = 0; segments && r < l;) {  // the same words as whole stretches (the AVX-512 kernel's segments)
+        if (!col[r]) {
+          ++r;
+          continue;
+        }
+        int n = 1;
+        while (r + n < l && col[r + n]) ++n;
+        if (n >= 4) {
+          rf.segments.push_back(RepeatFeatures::Segment{static_cast<std::uint16_t>(r), static_cast<std::uint16_t>(q),
+                                                        static_cast<std::uint32_t>(n),
+                                                        static_cast<std::uint32_t>(rf.segment_words.size())});
+          rf.segment_words.insert(rf.segment_words.end(), col + r, col + r + n);
+        } else {
+          QuadRun run{static_cast<std::uint16_t>(r), static_cast<std::uint16_t>(q), {0, 0, 0, 0}};
+          for (int i = 0; i < n; ++i) run.value[i] = col[r + i];
+          rf.stretch_runs[n - 1].push_back(run);
+        }
+        r += n;
+      }
     }
     for (int K = 0; K < 4; ++K) tp.run_count[K] = static_cast<std::uint32_t>(rf.runs[K].size() - tp.first_run[K]);
+    tp.segment_count = static_cast<std::uint32_t>(rf.segments.size() - tp.first_segment);
+    for (int K = 0; K < 3; ++K)
+      tp.stretch_run_count[K] = static_cast<std::uint32_t>(rf.stretch_runs[K].size() - tp.first_stretch_run[K]);
     std::int64_t s = 0, s2 = 0;
     for (int r = 0; r < l; ++r) {
       rf.row_start.push_back(static_cast<std::uint32_t>(rf.pixels.size()));

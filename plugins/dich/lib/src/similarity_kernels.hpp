@@ -71,10 +71,15 @@ void with_rows_per_pass(int nd, F&& kernel) {
 
 using QuadRun = RepeatFeatures::QuadRun;
 
-// The runs of one template, by length.
+// The runs of one template, by length; and its words as segments and stretch runs (the AVX-512 kernel's).
 struct TemplateRuns {
   const QuadRun* run[4];
   size_t count[4];
+  const RepeatFeatures::Segment* segment;
+  size_t segments;
+  const std::uint32_t* segment_words;  // all templates' (Segment::first_word indexes it)
+  const QuadRun* stretch_run[3];
+  size_t stretch_count[3];
 };
 
 #if defined(__x86_64__)

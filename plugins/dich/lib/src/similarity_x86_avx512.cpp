@@ -1,5 +1,6 @@
 // AVX-512 VNNI + VBMI int8 NCC kernel and its fused epilogue (x86-64 only; chosen at run time, see similarity.cpp).
 #include <limits>
+#include <utility>
 
 #include <immintrin.h>
 
@@ -40,6 +41,56 @@ __attribute__((target("avx512f,avx512bw,avx512vnni,avx512vbmi"), always_inline))
   }
 }
 
+// One teach row of a segment (see vnni_add_segments): loaded and expanded once, multiplied with the words that
+// meet it at offset rows dd in [LO, HI), word_at[-dd] being the word of template row d - dd.
+template <int DY, int LO, int HI>
+__attribute__((target("avx512f,avx512bw,avx512vnni,avx512vbmi"), always_inline)) inline void vnni_segment_row(
+    __m512i (&a)[DY][2], const std::uint8_t* row, const std::uint32_t* word_at, __m512i lanes0, __m512i lanes1) {
+  const __m512i raw = _mm512_loadu_si512(row);
+  const __m512i x0 = _mm512_permutexvar_epi8(lanes0, raw), x1 = _mm512_permutexvar_epi8(lanes1, raw);
+#pragma GCC unroll 8
+  for (int dd = 0; dd < DY; ++dd) {
+    if (dd < LO || dd >= HI) continue;
+    const __m512i w = _mm512_set1_epi32(static_cast<int>(word_at[-dd]));
+    a[dd][0] = _mm512_dpbusd_epi32(a[dd][0], x0, w);
+    a[dd][1] = _mm512_dpbusd_epi32(a[dd][1], x1, w);
+  }
+}
+
+template <int DY, int... D>
+__attribute__((target("avx512f,avx512bw,avx512vnni,avx512vbmi"), always_inline)) inline void vnni_segment_head(
+    __m512i (&a)[DY][2], const std::uint8_t* b, size_t bs, const std::uint32_t* w, __m512i lanes0, __m512i lanes1,
+    std::integer_sequence<int, D...>) {
+  (vnni_segment_row<DY, 0, D + 1>(a, b + D * bs, w + D, lanes0, lanes1), ...);
+}
+
+template <int DY, int... E>
+__attribute__((target("avx512f,avx512bw,avx512vnni,avx512vbmi"), always_inline)) inline void vnni_segment_tail(
+    __m512i (&a)[DY][2], const std::uint8_t* b_end, size_t bs, const std::uint32_t* w_end, __m512i lanes0,
+    __m512i lanes1, std::integer_sequence<int, E...>) {
+  (vnni_segment_row<DY, E + 1, DY>(a, b_end + E * bs, w_end + E, lanes0, lanes1), ...);
+}
+
+// The segments of a template: a segment of L >= 4 words (rows r ... r+L-1 of column group q) meets teach rows
+// r ... r+L+DY-2, each loaded once; row d is multiplied with the words of rows d-DY+1 ... d that exist. The first
+// and last DY-1 rows meet fewer words (compile-time unrolled: L >= DY-1 makes them the same for every segment),
+// the rows between meet DY.
+template <int DY>
+__attribute__((target("avx512f,avx512bw,avx512vnni,avx512vbmi"), always_inline)) inline void vnni_add_segments(
+    __m512i (&a)[DY][2], const std::uint8_t* __restrict base, size_t bs, const TemplateRuns& tr, __m512i lanes0,
+    __m512i lanes1) {
+  static_assert(DY - 1 <= 4, "segments are at least 4 words long");
+  for (size_t k = 0; k < tr.segments; ++k) {
+    const RepeatFeatures::Segment& sg = tr.segment[k];
+    const std::uint8_t* b = base + static_cast<size_t>(sg.row) * bs + 4 * sg.quad;
+    const std::uint32_t* w = tr.segment_words + sg.first_word;
+    const int length = static_cast<int>(sg.length);
+    vnni_segment_head<DY>(a, b, bs, w, lanes0, lanes1, std::make_integer_sequence<int, DY - 1>{});
+    for (int d = DY - 1; d < length; ++d) vnni_segment_row<DY, 0, DY>(a, b + d * bs, w + d, lanes0, lanes1);
+    vnni_segment_tail<DY>(a, b + length * bs, bs, w + length, lanes0, lanes1, std::make_integer_sequence<int, DY - 1>{});
+  }
+}
+
 // Byte permutation that expands 64 loaded teach bytes into lanes of 4 consecutive bytes: lane i of the first
 // (second) 16 holds bytes i ... i+3 (16+i ... 16+i+3).
 struct LaneTables {
@@ -63,10 +114,10 @@ void cross_terms_vnni512_t(const std::uint8_t* bytes, size_t bs, int u, int v, i
       __m512i a[DY][2];
       for (auto& x : a) x[0] = x[1] = _mm512_setzero_si512();
       const std::uint8_t* base = bytes + static_cast<size_t>(u + dy0) * bs + v + ch * 16;
-      vnni_add_runs<4, DY>(a, base, bs, tr.run[3], tr.count[3], lanes0, lanes1);
-      vnni_add_runs<3, DY>(a, base, bs, tr.run[2], tr.count[2], lanes0, lanes1);
-      vnni_add_runs<2, DY>(a, base, bs, tr.run[1], tr.count[1], lanes0, lanes1);
-      vnni_add_runs<1, DY>(a, base, bs, tr.run[0], tr.count[0], lanes0, lanes1);
+      vnni_add_segments<DY>(a, base, bs, tr, lanes0, lanes1);
+      vnni_add_runs<3, DY>(a, base, bs, tr.stretch_run[2], tr.stretch_count[2], lanes0, lanes1);
+      vnni_add_runs<2, DY>(a, base, bs, tr.stretch_run[1], tr.stretch_count[1], lanes0, lanes1);
+      vnni_add_runs<1, DY>(a, base, bs, tr.stretch_run[0], tr.stretch_count[0], lanes0, lanes1);
       for (int d = 0; d < DY; ++d) {
         std::int32_t* o = out + static_cast<size_t>(dy0 + d) * ow + ch * 16;
         _mm512_storeu_si512(o, a[d][0]);

@@ -34,7 +34,8 @@ struct SparsePixel {
   float value = 0.0f;
 };
 
-/// The aROIs of one repeat J' with their sparse templates (Eq. 3.5 rho ranges).
+/// The aROIs of one repeat J' with their sparse templates (Eq. 3.5 rho ranges): the non-zero pixels (for the float
+/// kernel, which every J with values > 127 needs) and the word lists of the int8 kernel they were made for.
 struct RepeatFeatures {
   struct Template {
     Aroi roi;                     ///< the aROI; roi.col is where its teach neighbourhood is centred (move_neighbourhoods)
@@ -47,9 +48,15 @@ struct RepeatFeatures {
     std::uint32_t run_count[4] = {};
     bool small = true;            ///< every value <= 127 (the int8 kernels may be used)
     std::uint8_t max_value = 0;   ///< largest value of the template
+    std::uint32_t first_segment = 0, segment_count = 0;  ///< into segments
+    std::uint32_t first_stretch_run[3] = {};  ///< per K = 1..3: index into stretch_runs[K-1]
+    std::uint32_t stretch_run_count[3] = {};
   };
   int rows = 0, cols = 0;  ///< size of J'
   int neighbourhood_dx = 0;  ///< move_neighbourhoods(): horizontal offset of the teach neighbourhoods (0 = Eq. 3.6)
+  /// The kernel these were made for (resolved): vnni512 has segments and stretch_runs, avx2, avxvnni and
+  /// neon_dotprod have runs, float_simd neither.
+  NccKernel kernel = NccKernel::float_simd;
   std::vector<Template> templates;
   std::vector<SparsePixel> pixels;        ///< all templates' non-zero pixels, row-major per template
   std::vector<std::uint32_t> row_start;   ///< per template: l+1 offsets into pixels, one per template row
@@ -62,12 +69,26 @@ struct RepeatFeatures {
     std::uint32_t value[4];    ///< words of rows r ... r+K-1 (the rest 0)
   };
   std::vector<QuadRun> runs[4];  ///< runs[K-1]: runs of K rows
+  /// The same words for the AVX-512 kernel: every maximal vertical stretch of 4 or more non-zero words in one column
+  /// group is one segment (its length + 4 teach-row loads per pass serve all its words; cut into runs of 4 it cost 8
+  /// loads per 4 words), and the shorter stretches are runs of their length (stretch_runs[K-1], K = 1..3).
+  struct Segment {
+    std::uint16_t row, quad;        ///< first row r and column group q
+    std::uint32_t length;           ///< rows r ... r+length-1
+    std::uint32_t first_word;       ///< their words: segment_words[first_word ...]
+  };
+  std::vector<Segment> segments;
+  std::vector<std::uint32_t> segment_words;
+  std::vector<QuadRun> stretch_runs[3];
 };
 
-/// Selects the aROIs of J' (Algorithm 1) and prepares their sparse templates.
-RepeatFeatures make_repeat_features(const cv::Mat& J, const AroiParams& params);
+/// Selects the aROIs of J' (Algorithm 1) and prepares their sparse templates for `kernel` (automatic = the best
+/// one of this CPU; the NCC functions need the features of the kernel they run).
+RepeatFeatures make_repeat_features(const cv::Mat& J, const AroiParams& params,
+                                    NccKernel kernel = NccKernel::automatic);
 /// The same from the aROIs select_arois(J, params) gave (the dich.arois stage's), without selecting them again.
-RepeatFeatures make_repeat_features(const cv::Mat& J, const std::vector<Aroi>& arois, const AroiParams& params);
+RepeatFeatures make_repeat_features(const cv::Mat& J, const std::vector<Aroi>& arois, const AroiParams& params,
+                                    NccKernel kernel = NccKernel::automatic);
 
 /// Moves every aROI's neighbourhood in the teach J by dx columns: template k is then matched around teach column
 /// roi.col + dx instead of roi.col (its roi.col is changed; the template itself stays). A repeat whose content
