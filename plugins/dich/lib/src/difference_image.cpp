@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <string>
+#include <type_traits>
 
 #include <opencv2/imgproc.hpp>
 
@@ -104,11 +105,14 @@ cv::Mat area_sum_downscale(const cv::Mat& acc, int width, int height, int levels
   // Vertical pass first, on whole camera rows (the inner loop runs along a row, which the compiler vectorises):
   // J rows x camera columns, weights in units of 1/height of a camera pixel. A column's weights add up to H, so
   // a sum is at most 255 H. Scratch kept per thread: a fresh buffer per J cost page faults.
+  // Rows of W + taps values, the last ones 0: the horizontal pass reads a fixed number of taps per cell (below).
+  const int taps = *std::max_element(tx.count.begin(), tx.count.end());
+  const size_t vs_stride = static_cast<size_t>(W) + static_cast<size_t>(taps);
   thread_local std::vector<std::int32_t> vs;
-  vs.resize(static_cast<size_t>(height) * W);
+  vs.resize(static_cast<size_t>(height) * vs_stride);
   for (int r = 0; r < height; ++r) {
-    std::int32_t* out = vs.data() + static_cast<size_t>(r) * W;
-    std::fill(out, out + W, 0);
+    std::int32_t* out = vs.data() + static_cast<size_t>(r) * vs_stride;
+    std::fill(out, out + vs_stride, 0);
     const int* w = ty.weight.data() + ty.offset[r];
     for (int k = 0; k < ty.count[r]; ++k) {
       const std::uint8_t* in = acc.ptr<std::uint8_t>(ty.start[r] + k);
@@ -125,21 +129,40 @@ cv::Mat area_sum_downscale(const cv::Mat& acc, int width, int height, int levels
   const long long den = static_cast<long long>(W) * H;  // cell area in (1/width)x(1/height) units
   const bool exact_in_double = 2.0 * static_cast<double>(den) * (255.0 * levels + 2.0) < 0x1p52;
   const double den2 = 2.0 * static_cast<double>(den);
+  // Every cell's weights padded with zeros to the same number of taps, so that the cell loop has a fixed inner
+  // trip count (unrolled for the usual 2-4; a loop over each cell's own taps cost as much as the rest).
+  std::vector<int> weight(static_cast<size_t>(width) * taps, 0);
+  for (int c = 0; c < width; ++c)
+    std::copy_n(tx.weight.begin() + tx.offset[c], tx.count[c], weight.begin() + static_cast<std::ptrdiff_t>(c) * taps);
   std::vector<long long> cell(width);
-  for (int r = 0; r < height; ++r) {
-    const std::int32_t* row = vs.data() + static_cast<size_t>(r) * W;
+  std::vector<double> quotient(width);
+  auto cells = [&](const std::int32_t* row, auto fixed) {
+    constexpr int kTaps = decltype(fixed)::value;
+    const int n = kTaps > 0 ? kTaps : taps;
     for (int c = 0; c < width; ++c) {
-      const int* w = tx.weight.data() + tx.offset[c];
+      const int* w = weight.data() + static_cast<size_t>(c) * n;
       const std::int32_t* px = row + tx.start[c];
       long long s = 0;
-      for (int k = 0; k < tx.count[c]; ++k) s += static_cast<long long>(w[k]) * px[k];
+      for (int k = 0; k < n; ++k) s += static_cast<long long>(w[k]) * px[k];
       cell[c] = s;
     }
+  };
+  for (int r = 0; r < height; ++r) {
+    const std::int32_t* row = vs.data() + static_cast<size_t>(r) * vs_stride;
+    switch (taps) {
+      case 2: cells(row, std::integral_constant<int, 2>{}); break;
+      case 3: cells(row, std::integral_constant<int, 3>{}); break;
+      case 4: cells(row, std::integral_constant<int, 4>{}); break;
+      default: cells(row, std::integral_constant<int, 0>{}); break;
+    }
     std::uint8_t* o = out.ptr<std::uint8_t>(r);
-    for (int c = 0; c < width; ++c) {
-      const long long x = 2 * levels * cell[c] + den;  // round half up
-      const long long v = exact_in_double ? static_cast<long long>(static_cast<double>(x) / den2) : x / (2 * den);
-      o[c] = static_cast<std::uint8_t>(std::min<long long>(v, 255));
+    if (exact_in_double) {
+      for (int c = 0; c < width; ++c) quotient[c] = static_cast<double>(2 * levels * cell[c] + den);  // round half up
+      for (int c = 0; c < width; ++c) quotient[c] = std::min(quotient[c] / den2, 255.0);  // vectorised
+      for (int c = 0; c < width; ++c) o[c] = static_cast<std::uint8_t>(quotient[c]);
+    } else {
+      for (int c = 0; c < width; ++c)
+        o[c] = static_cast<std::uint8_t>(std::min<long long>((2 * levels * cell[c] + den) / (2 * den), 255));
     }
   }
   return out;
