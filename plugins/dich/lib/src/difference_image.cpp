@@ -411,8 +411,12 @@ std::optional<DifferenceImage> DifferenceImageBuilder::push(const cv::Mat& frame
       }
       gain_ = g;
     }
-    lum.copyTo(raw_spare_);
-    std::swap(raw_previous_, raw_spare_);
+    // Kept for the next frame only when that one starts a J (this frame is the first one or completes a J): the
+    // only frame the block above reads.
+    if (previous_.empty() || completes) {
+      lum.copyTo(raw_spare_);
+      std::swap(raw_previous_, raw_spare_);
+    }
     if (gain_ != 1.0) stretch_about(lum, frame_mean, gain_, lum);  // = stretch_contrast, whose mean is known here
   }
   lum = prepare(lum);

@@ -132,7 +132,7 @@ class DifferenceImageBuilder {
   cv::Mat accumulated_;              // sum of the maps of the J in progress (zeroed in place after each J)
   std::optional<ContrastMatcher> matcher_;
   double gain_ = 1.0;                // contrast match gain of the J in progress
-  cv::Mat raw_previous_;             // contrast match: the previous frame before stretching (camera resolution)
+  cv::Mat raw_previous_;             // contrast match: the first frame of the J in progress before stretching
   cv::Mat raw_spare_;
   int diffs_ = 0;                    // differences accumulated into accumulated_
   int levels_ = 1;
