@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <string>
+#include <vector>
 
 namespace dich {
 
@@ -30,11 +31,28 @@ cv::Mat saliency_map(const cv::Mat& J, int l) {
   if (l < 1) throw InputError("saliency: aROI side must be >= 1");
   const int m = J.rows - l + 1, n = J.cols - l + 1;
   if (m <= 0 || n <= 0) return cv::Mat();
-  const IntegralImage ii(J);
+  // The l x l box sums by separable sliding sums: the column sums of l rows, slid down J, and l of them summed
+  // along each row. The same integers as sums over an integral image, without building one (a 64-bit table of
+  // the whole J per repeat image).
+  std::vector<std::int32_t> column(static_cast<size_t>(J.cols), 0);
+  for (int r = 0; r < l; ++r) {
+    const std::uint8_t* p = J.ptr<std::uint8_t>(r);
+    for (int c = 0; c < J.cols; ++c) column[c] += p[c];
+  }
   cv::Mat s(m, n, CV_32SC1);
-  for (int u = 0; u < m; ++u) {
+  for (int u = 0;; ++u) {
     std::int32_t* o = s.ptr<std::int32_t>(u);
-    for (int v = 0; v < n; ++v) o[v] = static_cast<std::int32_t>(ii.sum(u, v, u + l, v + l));
+    std::int32_t box = 0;
+    for (int c = 0; c < l; ++c) box += column[c];
+    o[0] = box;
+    for (int v = 1; v < n; ++v) {
+      box += column[v + l - 1] - column[v - 1];
+      o[v] = box;
+    }
+    if (u + 1 == m) break;
+    const std::uint8_t* enter = J.ptr<std::uint8_t>(u + l);
+    const std::uint8_t* leave = J.ptr<std::uint8_t>(u);
+    for (int c = 0; c < J.cols; ++c) column[c] += enter[c] - leave[c];
   }
   return s;
 }
