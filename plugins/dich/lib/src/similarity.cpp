@@ -99,14 +99,14 @@ void window_stats_row(const std::int64_t* va, const std::int64_t* vq, int wc, st
   }
 }
 
-// The column sums of the next window row: v += add - sub (the row sums entering and leaving the l rows).
+// The column sums of the next window row: the row entering the l rows added, the one leaving subtracted.
 DICH_X86_TARGET_CLONES
-void slide_rows(std::int64_t* __restrict va, std::int64_t* __restrict vq, const std::int32_t* __restrict add_a,
-                const std::int32_t* __restrict sub_a, const std::int32_t* __restrict add_q,
-                const std::int32_t* __restrict sub_q, int wc) {
-  for (int c = 0; c < wc; ++c) {
-    va[c] += add_a[c] - sub_a[c];
-    vq[c] += add_q[c] - sub_q[c];
+void slide_columns(std::int32_t* __restrict col_a, std::int32_t* __restrict col_q, const std::uint8_t* __restrict enter,
+                   const std::uint8_t* __restrict leave, int n) {
+  for (int c = 0; c < n; ++c) {
+    const std::int32_t e = enter[c], x = leave[c];
+    col_a[c] += e - x;
+    col_q[c] += e * e - x * x;
   }
 }
 
@@ -407,49 +407,45 @@ void TeachFeatures::rebuild(const cv::Mat& J, int l, int beta, NccKernel kernel)
     bytes_.assign(static_cast<size_t>(prow + kMaxRowsPerPass) * bytes_stride_, 0);
     for (int r = 0; r < prow; ++r) std::memcpy(bytes_.data() + static_cast<size_t>(r) * bytes_stride_, pad.ptr(r), pcol);
   }
-  // Window sums and inverse norms (Eq. B.10-B.17) by separable sliding sums, exact in integers: per row the sums
-  // of l consecutive values and squares, then l consecutive rows of those.
+  // Window sums and inverse norms (Eq. B.10-B.17) by separable sliding sums, exact in integers: the column sums of
+  // l consecutive rows (values and squares), slid down the padded image, and per window row the sums of l
+  // consecutive column sums. Column sums fit int32 (l * 255^2 < 2^31 for any l a J allows). Vertical first, so the
+  // scratch is a row or two (a table of all row sums, written and read again, cost more than the sums).
   const int wr = prow - l + 1, wc = pcol - l + 1;
   window_stride_ = static_cast<size_t>(wc);
   window_sum_.resize(static_cast<size_t>(wr) * wc);
   window_inv_.resize(static_cast<size_t>(wr) * wc);
-  // Row sums fit int32 (l * 255^2 < 2^31 for any l a J allows); scratch kept per thread (fresh pages cost more
-  // than the sums).
-  thread_local std::vector<std::int32_t> hs, hq;
-  hs.resize(static_cast<size_t>(prow) * wc);
-  hq.resize(hs.size());
-  for (int r = 0; r < prow; ++r) {
+  thread_local std::vector<std::int32_t> col_a, col_q;
+  thread_local std::vector<std::int64_t> va, vq;
+  col_a.assign(static_cast<size_t>(pcol), 0);
+  col_q.assign(static_cast<size_t>(pcol), 0);
+  va.resize(static_cast<size_t>(wc));
+  vq.resize(static_cast<size_t>(wc));
+  for (int r = 0; r < l; ++r) {
     const std::uint8_t* p = pad.ptr<std::uint8_t>(r);
-    std::int32_t a = 0, q = 0;
-    for (int c = 0; c < l; ++c) {
-      a += p[c];
-      q += p[c] * p[c];
-    }
-    std::int32_t* ha = hs.data() + static_cast<size_t>(r) * wc;
-    std::int32_t* hb = hq.data() + static_cast<size_t>(r) * wc;
-    for (int c = 0;; ++c) {
-      ha[c] = a;
-      hb[c] = q;
-      if (c + 1 == wc) break;
-      a += p[c + l] - p[c];
-      q += p[c + l] * p[c + l] - p[c] * p[c];
+    for (int c = 0; c < pcol; ++c) {
+      col_a[c] += p[c];
+      col_q[c] += p[c] * p[c];
     }
   }
-  thread_local std::vector<std::int64_t> va, vq;
-  va.assign(hs.begin(), hs.begin() + wc);
-  vq.assign(hq.begin(), hq.begin() + wc);
-  for (int r = 1; r < l; ++r)
-    for (int c = 0; c < wc; ++c) {
-      va[c] += hs[static_cast<size_t>(r) * wc + c];
-      vq[c] += hq[static_cast<size_t>(r) * wc + c];
-    }
   const std::int64_t n = static_cast<std::int64_t>(l) * l;
   for (int r = 0;; ++r) {
+    std::int64_t a = 0, q = 0;
+    for (int c = 0; c < l; ++c) {
+      a += col_a[c];
+      q += col_q[c];
+    }
+    for (int c = 0;; ++c) {
+      va[c] = a;
+      vq[c] = q;
+      if (c + 1 == wc) break;
+      a += col_a[c + l] - col_a[c];
+      q += col_q[c + l] - col_q[c];
+    }
     window_stats_row(va.data(), vq.data(), wc, n, window_sum_.data() + static_cast<size_t>(r) * wc,
                      window_inv_.data() + static_cast<size_t>(r) * wc);
     if (r + 1 == wr) break;
-    slide_rows(va.data(), vq.data(), hs.data() + static_cast<size_t>(r + l) * wc, hs.data() + static_cast<size_t>(r) * wc,
-               hq.data() + static_cast<size_t>(r + l) * wc, hq.data() + static_cast<size_t>(r) * wc, wc);
+    slide_columns(col_a.data(), col_q.data(), pad.ptr<std::uint8_t>(r + l), pad.ptr<std::uint8_t>(r), pcol);
   }
 }
 
