@@ -138,7 +138,7 @@ void declare_pairing(dichflow::ParamDeclarations& d) {
                   "standing: the pairing is held (0 = off, thesis)").range(0, 0.99);
   d.param<std::int64_t>("relocalize_after", p.relocalize_after, "images in a row without a supported trend before the whole record is searched again "
                         "(0 = never, thesis)").range(0, 100000);
-  d.param<bool>("follow_heading", p.follow_heading, "centre the aROI neighbourhoods on the repeat's recent shift once it exceeds beta/2, "
+  d.param<bool>("follow_heading", p.follow_heading, "centre the aROI neighbourhoods on the repeat's recent shift once it exceeds beta/2 and the aROIs score higher there, "
                 "so a yawed robot still pairs (off = Eq. 3.6 as written, thesis)");
   d.param<std::int64_t>("heading_w_c", p.heading_w_c, "follow_heading: Eq. 3.15 column width of the heading measurement (dich.shift reuses "
                         "it when its w_c is the same)").range(1, 100000).unit("px");
