@@ -69,6 +69,7 @@ connections:
   - {from: camera.image, to: recorder.image, queue: latest, capacity: 8}
   - {from: steering.command, to: recorder.command, queue: latest, capacity: 8}
   - odometry.odometry -> recorder.odometry
+  - odometry.odometry -> dich.odometry   # the wheels' speed: evidence of the rate along the route beside the images
   - {from: dich.pairing, to: report.pairing, queue: latest, capacity: 8}
   - {from: dich.shift, to: report.shift, queue: latest, capacity: 8}
   - {from: camera.image, to: display.image, queue: latest, capacity: 1}

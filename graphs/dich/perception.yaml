@@ -58,6 +58,7 @@ connections:
 
 inputs:
   image: difference.image
+  odometry: pairing.odometry   # optional: the repeat robot's odometry, evidence of the trend's rate (online graphs)
 outputs:
   difference: difference.difference
   pairing: pairing.pairing

@@ -95,6 +95,7 @@ stages:
     params: {teach: "${teach}-path.csv", output: "${output}", title: sim-repeat}   # -> navigation.yaml
 connections:
   - camera.image -> dich.image
+  - camera.odometry -> dich.odometry   # the wheels' speed: evidence of the rate along the route beside the images
   - dich.estimate -> peak.estimate
   - dich.shift -> peak.shift
   - peak.estimate -> steering.estimate

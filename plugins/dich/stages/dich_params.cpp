@@ -133,6 +133,7 @@ void declare_pairing(dichflow::ParamDeclarations& d) {
       .range(0, 10000).unit("repeat images");
   d.param<double>("rate_noise", p.rate_noise, "kalman: how much the speed along the route may change per image").range(1e-6, 10).unit("teach images per repeat image");
   d.param<double>("gate", p.gate, "kalman: squared distance, in standard deviations, of a fit's position from the prediction above which it is rejected (6.63 = 99 %)").range(0.01, 1e6);
+  d.param<double>("odometry_rate_sd", p.odometry_rate_sd, "kalman: relative standard deviation of the rate evidence from the odometry input").range(1e-6, 10);
   d.param<std::int64_t>("switch_after", p.switch_after, "kalman: rejected fits in a row, agreeing with each other, that replace the trend").range(1, 1000);
   d.param<double>("standstill_fraction", p.standstill_fraction, "a J with less change (sum of J) than this fraction of the recent median is the robot "
                   "standing: the pairing is held (0 = off, thesis)").range(0, 0.99);
@@ -189,6 +190,7 @@ void read_pairing(const dichflow::Config& c, dich::SimilarityParams& s, dich::Pa
   p.rate_noise = c.get<double>("rate_noise");
   p.gate = c.get<double>("gate");
   p.switch_after = c.get<int>("switch_after");
+  p.odometry_rate_sd = c.get<double>("odometry_rate_sd");
   p.standstill_fraction = c.get<double>("standstill_fraction");
   p.relocalize_after = c.get<int>("relocalize_after");
   p.warm_up_min_z = c.get<double>("warm_up_min_z");

@@ -2,6 +2,7 @@
 #include "localization_stages.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <iomanip>
 #include <sstream>
 #include <tuple>
@@ -10,6 +11,7 @@
 
 #include <dichflow/log.hpp>
 #include <dichflow/msgs/image.hpp>
+#include <dichflow/msgs/robot.hpp>
 #include <dichflow/msgs/route.hpp>
 
 #include "dich/difference_image.hpp"
@@ -107,6 +109,8 @@ dichflow::StageSpec PairingStage::spec() {
               "robust trend (RANSAC + refit, Eq. 3.12-3.14)");
   s.transform()
       .input<dich::msg::Arois>("arois", "repeat difference images with their aROIs")
+      .sampled_input<dichflow::msgs::Odometry>("odometry", "latest odometry of the repeat robot (optional): its speed over the teach's "
+                                               "commanded speed at the paired place is evidence of the trend's rate")
       .output<dich::msg::Pairing>("pairing", "paired teach image, trend (m, b), confidence, lost flag, similarity column");
   s.resource("memory", "dich.teach_memory", "the teach record's difference images");
   declare_pairing(s);
@@ -132,12 +136,32 @@ void PairingStage::process(ProcessContext& ctx) {
   // with the first message's): not selected a second time.
   const bool same = in.params.alpha == aroi_params_.alpha && in.params.max_count == aroi_params_.max_count &&
                     in.params.cutoff == aroi_params_.cutoff;
+  observe_odometry(ctx, in.difference->j);
   dich::msg::Pairing out;
   out.result = tracker_->push(in.difference->j, same ? &in.arois : nullptr);
   report_status(out.result);
+  last_teach_index_ = out.result.localized ? out.result.teach_index : -1;
   out.repeat = in.difference;
   out.teach_count = static_cast<std::int64_t>(memory_->memory()->size());
   ctx.out("pairing", std::move(out));
+}
+
+// The rate in teach images per repeat image is the distance the repeat covers during its J over the distance the
+// teach covered during the paired teach J: the repeat's from its odometry's speed and the J's duration (the two
+// cameras may run at different rates), the teach's from its record's odometry (its commands where it has none: a
+// command is not the speed while the robot accelerates). Only while both move.
+void PairingStage::observe_odometry(ProcessContext& ctx, const dich::DifferenceImage& repeat) {
+  const auto* odometry = ctx.maybe<dichflow::msgs::Odometry>("odometry");
+  if (!odometry || last_teach_index_ < 0) return;
+  const auto i = static_cast<std::size_t>(last_teach_index_);
+  double teach_distance = memory_->teach_travel(i);
+  if (std::isnan(teach_distance)) {
+    const dich::TeachImageInfo t = memory_->memory()->info(i);
+    teach_distance = std::abs(memory_->teach_command(i).first) * (t.last_stamp - t.first_stamp);
+  }
+  const double repeat_distance = std::abs(odometry->v) * (repeat.last_stamp - repeat.first_stamp);
+  constexpr double kMoving = 1e-3;  // metres per J: below, one of them stands (or a record has no commands: NaN)
+  if (teach_distance > kMoving && repeat_distance > kMoving) tracker_->observe_rate(repeat_distance / teach_distance);
 }
 
 void PairingStage::report_status(const dich::PairingResult& r) {

@@ -52,6 +52,8 @@ class PairingStage : public dichflow::Stage {
   dich::PairingStatus last_status_ = dich::PairingStatus::warming_up;
   bool said_searching_ = false;
   void report_status(const dich::PairingResult& r);
+  void observe_odometry(dichflow::ProcessContext& ctx, const dich::DifferenceImage& repeat);
+  std::int64_t last_teach_index_ = -1;  // where the previous J was paired (the odometry's teach speed is taken there)
 };
 
 class ShiftStage : public dichflow::Stage {

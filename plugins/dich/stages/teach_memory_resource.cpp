@@ -135,16 +135,24 @@ void TeachMemoryResource::configure(const dichflow::Config& c) {
     std::size_t row = 0;
     for (std::size_t k = 0; k < memory_->size(); ++k) {
       const auto info = memory_->info(k);
-      double sv = 0, sw = 0;
-      int n = 0;
+      double sv = 0, sw = 0, travel = 0;
+      int n = 0, poses = 0;
+      double px = NAN, py = NAN;
       while (row < rd.size() && static_cast<std::uint64_t>(std::max<std::int64_t>(rd.row(row).frame_number, 0)) < info.first_frame) ++row;
       for (std::size_t r = row; r < rd.size() && static_cast<std::uint64_t>(std::max<std::int64_t>(rd.row(r).frame_number, 0)) <= info.last_frame; ++r) {
+        const auto& fr = rd.row(r);
+        if (!std::isnan(fr.odom_x) && !std::isnan(fr.odom_y)) {
+          if (poses++ > 0) travel += std::hypot(fr.odom_x - px, fr.odom_y - py);
+          px = fr.odom_x;
+          py = fr.odom_y;
+        }
         if (std::isnan(rd.row(r).v) || std::isnan(rd.row(r).omega)) continue;
         sv += rd.row(r).v;
         sw += rd.row(r).omega;
         ++n;
       }
       commands_.emplace_back(n ? sv / n : NAN, n ? sw / n : NAN);
+      travels_.push_back(poses >= 2 ? travel : NAN);
     }
   }
   dichflow::log_info("teach memory: " + std::to_string(memory_->size()) + " difference images from " + source_ + " (" +

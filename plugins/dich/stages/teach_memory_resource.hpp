@@ -35,12 +35,16 @@ class TeachMemoryResource : public dichflow::Resource {
   std::pair<double, double> teach_command(std::size_t k) const {
     return k < commands_.size() ? commands_[k] : std::pair<double, double>{NAN, NAN};
   }
+  // Distance the teach robot's odometry travelled over the camera frames of teach image k (m); NaN when the record
+  // has no odometry.
+  double teach_travel(std::size_t k) const { return k < travels_.size() ? travels_[k] : NAN; }
 
  private:
   std::shared_ptr<const dich::TeachMemory> memory_;
   dich::DifferenceParams params_;
   std::string source_;
   std::vector<std::pair<double, double>> commands_;
+  std::vector<double> travels_;
 };
 
 }  // namespace dich::stages

@@ -212,6 +212,35 @@ TEST(Pairing, TwiceTheSpeedGivesSlopeTwo) {
   EXPECT_LE(std::abs(last.teach_index - 298), 3);
 }
 
+// Odometry is evidence of the rate (observe_rate): a repeat at twice the teach's speed, told so by its wheels,
+// has the rate from its first images; evidence that contradicts a rate the images have established is gated.
+TEST(Pairing, OdometryRateIsEvidenceOfTheTrendsRate) {
+  const DifferenceParams dp = test_difference();
+  SyntheticSequence teach(scene(), 321, 0, 3, 0, 1.0, 6, "odo-teach");
+  SyntheticSequence repeat(scene(), 121, 0, 6, 0, 1.0, 7, "odo-repeat");
+  auto mem = TeachMemory::open(teach, dp);
+  const auto rep = repeat_images(repeat, dp);
+  const LocalizerParams lp;
+  double early_error[2] = {0, 0};  // mean |m - 2| over the first 4 images, without / with odometry
+  for (int with : {0, 1}) {
+    PairingTracker tracker(mem, lp.aroi, lp.similarity, lp.pairing);
+    for (size_t j = 0; j < rep.size(); ++j) {
+      // At J 40, when the images have long established the rate, the wheels say 1 (a slipping or lifted wheel):
+      // the gate keeps that out.
+      const bool contradicting = j == 40;
+      if (with) tracker.observe_rate(contradicting ? 1.0 : 2.0);
+      const PairingResult r = tracker.push(rep[j]);
+      if (j >= 1 && with) EXPECT_EQ(r.rate_observed, !contradicting) << j;
+      if (contradicting) EXPECT_NEAR(r.m, 2.0, 0.25);
+      if (j < 4) early_error[with] += std::abs(r.m - 2.0) / 4;
+      if (j >= 10) EXPECT_LE(std::abs(r.teach_index - 2 * static_cast<std::int64_t>(j)), 3) << "odometry " << with << ", J " << j;
+    }
+  }
+  std::printf("rate error over the first 4 images: %.3f without odometry, %.3f with\n", early_error[0], early_error[1]);
+  EXPECT_LT(early_error[1], 0.5 * early_error[0]);
+  EXPECT_LT(early_error[1], 0.2);
+}
+
 TEST(Pairing, GlobalSearchFindsAKidnappedStart) {
   const DifferenceParams dp = test_difference();
   SyntheticSequence teach(scene(), 601, 0, 3, 0, 1.0, 8, "kid-teach");

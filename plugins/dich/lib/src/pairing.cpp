@@ -91,6 +91,7 @@ void PairingTracker::reset() {
   agree_streak_ = 0;
   next_k_ = 0;
   energy_.clear();
+  observed_rate_ = std::numeric_limits<double>::quiet_NaN();
   heading_.clear();
   neighbourhood_dx_ = 0;
   last_ = PairingResult{};
@@ -124,6 +125,10 @@ double PairingTracker::support(const std::vector<Point>& pts, double m, double b
     if (near) hit += age_weight(history_[static_cast<size_t>(col)].k);
   }
   return total > 0 ? hit / total : 0.0;
+}
+
+void PairingTracker::observe_rate(double rate) {
+  if (p_.trend == TrendMode::kalman && std::isfinite(rate) && rate > 0) observed_rate_ = rate;
 }
 
 const RepeatFeatures& PairingTracker::current_features() const {
@@ -729,7 +734,9 @@ PairingResult PairingTracker::push(const DifferenceImage& repeat, const std::vec
     std::vector<double> sorted(energy_.begin(), energy_.end());
     std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
     if (changed < p_.standstill_fraction * sorted[sorted.size() / 2]) {
+      observed_rate_ = std::numeric_limits<double>::quiet_NaN();  // a standing robot's speed says nothing of the next J
       PairingResult held = last_;
+      held.rate_observed = false;
       held.repeat_index = j_raw;
       held.standing = true;
       held.fit_ok = false;
@@ -777,7 +784,25 @@ PairingResult PairingTracker::push(const DifferenceImage& repeat, const std::vec
     k_state_ = k;
     m_ = v_;
     b_ = x_ - v_ * k;
+    // Odometry's rate: a measurement of v alone (H = [0 1]), gated like a fit.
+    if (std::isfinite(observed_rate_)) {
+      const double sd = p_.odometry_rate_sd * std::max(observed_rate_, p_.slope_min);
+      const double s = pvv_ + sd * sd, y = observed_rate_ - v_;
+      if (y * y / s <= p_.gate) {
+        const double kx = pxv_ / s, kv = pvv_ / s;
+        x_ += kx * y;
+        v_ = std::clamp(v_ + kv * y, p_.slope_min, p_.slope_max);
+        const double nxx = pxx_ - kx * pxv_, nxv = pxv_ - kx * pvv_, nvv = pvv_ - kv * pvv_;
+        pxx_ = nxx;
+        pxv_ = nxv;
+        pvv_ = nvv;
+        m_ = v_;
+        b_ = x_ - v_ * k;
+        res.rate_observed = true;
+      }
+    }
   }
+  observed_rate_ = std::numeric_limits<double>::quiet_NaN();
 
   // Start of route, first images: is the robot where the start assumes? (GlobalSearchParams::start_check)
   bool checked = false, check_confident = false;

@@ -98,6 +98,7 @@ void PairingParams::validate() const {
   if (candidates_per_column < 1) fail("PairingParams.candidates_per_column", ">= 1", candidates_per_column);
   if (heading_w_c < 1) fail("PairingParams.heading_w_c", ">= 1 (J pixels)", heading_w_c);
   if (heading_images < 1) fail("PairingParams.heading_images", ">= 1", heading_images);
+  if (!(odometry_rate_sd > 0.0)) fail("PairingParams.odometry_rate_sd", "> 0", odometry_rate_sd);
   if (min_columns < 2 || min_columns > w_r) fail("PairingParams.min_columns", "in 2..w_r", min_columns);
   if (!(min_inlier_fraction >= 0.0 && min_inlier_fraction <= 1.0))
     fail("PairingParams.min_inlier_fraction", "in [0, 1]", min_inlier_fraction);

@@ -79,6 +79,7 @@ struct PairingResult {
   size_t arois = 0;                    ///< aROIs of the current repeat J
   size_t evaluations = 0;              ///< S(i, j) computed this step (the rest came from the cache)
   bool global_search_ran = false;      ///< a global search ran this step
+  bool rate_observed = false;          ///< observe_rate()'s evidence updated the trend's rate this step
   int neighbourhood_dx = 0;            ///< follow_heading: teach columns this J's aROI neighbourhoods were moved by
   /// follow_heading: Eq. 3.15 likelihood of (paired teach J, this J) with w_c = shift_likelihood_w_c, when localized
   /// and moving (else empty) — the dich.shift stage's own first step, handed on so it is computed once.
@@ -120,6 +121,13 @@ class PairingTracker {
   /// size differs from the teach J's. arois: its aROIs when already selected with this tracker's AroiParams
   /// (select_arois), else they are selected here.
   PairingResult push(const DifferenceImage& repeat, const std::vector<Aroi>* arois = nullptr);
+
+  /// Evidence of the rate from outside the images, for the next push: the repeat's progress along the route per
+  /// repeat image in teach images (odometry: the repeat's distance per J over the teach's at its place). kalman:
+  /// a measurement of the trend's rate with standard deviation odometry_rate_sd x rate, gated like the fits
+  /// (evidence that disagrees with a well-established rate is not used); ignored by the lambda blend, before
+  /// the trend exists, and for a J that shows no motion.
+  void observe_rate(double rate);
 
   /// Forget the repeat stream (trend back to the initial mode).
   void reset();
@@ -205,6 +213,7 @@ class PairingTracker {
   double agree_end_ = 0, agree_m_ = 1, agree_k_ = 0;
   double next_k_ = 0;
   std::deque<double> energy_;         // change (sum of J) of the recent moving J's
+  double observed_rate_ = std::numeric_limits<double>::quiet_NaN();  // observe_rate() for the next push
   std::deque<std::vector<float>> heading_;  // follow_heading: the newest pairs' shift likelihoods
   int neighbourhood_dx_ = 0;                // follow_heading: offset of the next J's aROI neighbourhoods
   PairingResult last_;                // the result held while standing

@@ -258,6 +258,9 @@ struct PairingParams {
   /// 1.25 -> 1.28 frames, every other case of the matrix the same or better (the corridor keeps its 0.05).
   double position_noise = 0.3;
   double rate_noise = 0.2;
+  /// kalman: relative standard deviation of the rate evidence from odometry (PairingTracker::observe_rate): wheel
+  /// odometry is good to a few percent on a floor, less where wheels slip; 0.1 leaves the images the last word.
+  double odometry_rate_sd = 0.1;
   /// kalman: a fit whose position lies further than sqrt(gate) standard deviations from the prediction is
   /// rejected (6.63 = chi-square with 1 degree of freedom at 99 %).
   double gate = 6.63;
