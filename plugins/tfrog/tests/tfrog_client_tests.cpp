@@ -221,6 +221,10 @@ TEST_F(TfrogClient, WatchdogStopsWithinTimeoutPlus50ms) {
     std::this_thread::sleep_for(50ms);
   }
   EXPECT_EQ(find(log(), "YPSpur_stop"), -1) << "watchdog fired while commands kept arriving";
+  // The command is handed on (to the client's watchdog and the supervisor's) somewhere inside send(): between
+  // these two times. No stop may come before 300 ms after the first, and it must come within 50 ms of the second
+  // (on a loaded machine the return from send() came 2.6 ms after the supervisor had the command).
+  const double t_before = mono_now();
   c.send(0.2, 0.05);
   const double t_last = mono_now();
   std::this_thread::sleep_for(600ms);
@@ -228,7 +232,7 @@ TEST_F(TfrogClient, WatchdogStopsWithinTimeoutPlus50ms) {
   const auto L = log();
   int stop = -1, zero = -1;
   for (int i = 0; i < static_cast<int>(L.size()); ++i) {
-    if (L[i].t < t_last) continue;
+    if (L[i].t < t_before) continue;
     if (zero < 0 && is_zero_vel(L[i])) zero = i;
     if (zero >= 0 && L[i].fn == "YPSpur_stop") {
       stop = i;
@@ -238,7 +242,7 @@ TEST_F(TfrogClient, WatchdogStopsWithinTimeoutPlus50ms) {
   ASSERT_GE(zero, 0) << "no YPSpur_vel(0, 0) after the commands stopped";
   ASSERT_GT(stop, zero) << "no YPSpur_stop after YPSpur_vel(0, 0)";
   const double delay = L[stop].t - t_last;
-  EXPECT_GE(delay, 0.300 - 0.002);
+  EXPECT_GE(L[stop].t - t_before, 0.300 - 0.002);
   EXPECT_LE(delay, 0.300 + 0.050);
   std::printf("watchdog: YPSpur_stop %.1f ms after the last send (timeout 300 ms)\n", delay * 1e3);
   EXPECT_EQ(c.status().watchdog_stops, 1u);
