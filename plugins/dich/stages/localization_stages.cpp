@@ -109,8 +109,8 @@ dichflow::StageSpec PairingStage::spec() {
               "robust trend (RANSAC + refit, Eq. 3.12-3.14)");
   s.transform()
       .input<dich::msg::Arois>("arois", "repeat difference images with their aROIs")
-      .sampled_input<dichflow::msgs::Odometry>("odometry", "latest odometry of the repeat robot (optional): its speed over the teach's "
-                                               "commanded speed at the paired place is evidence of the trend's rate")
+      .sampled_input<dichflow::msgs::Odometry>("odometry", "latest odometry of the repeat robot (optional): its distance per J over the "
+                                               "teach's at the paired place is evidence of the trend's rate")
       .output<dich::msg::Pairing>("pairing", "paired teach image, trend (m, b), confidence, lost flag, similarity column");
   s.resource("memory", "dich.teach_memory", "the teach record's difference images");
   declare_pairing(s);

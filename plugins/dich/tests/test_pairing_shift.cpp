@@ -43,6 +43,20 @@ const SyntheticScene& scene() {
   return s;
 }
 
+// A teach memory of a drive down the scene (3 px per frame, on the centre line) and a repeat's difference images
+// (repeat_speed px per frame, lateral px to the side), each with its own sensor-noise seed.
+struct SyntheticPair {
+  std::shared_ptr<const TeachMemory> memory;
+  std::vector<DifferenceImage> repeat;
+};
+SyntheticPair synthetic_pair(size_t teach_frames, size_t repeat_frames, int repeat_speed, int lateral, std::uint64_t seed,
+                             const std::string& name) {
+  const DifferenceParams dp = test_difference();
+  SyntheticSequence teach(scene(), teach_frames, 0, 3, 0, 1.0, seed, name + "-teach");
+  SyntheticSequence repeat(scene(), repeat_frames, 0, repeat_speed, lateral, 1.0, seed + 1, name + "-repeat");
+  return {TeachMemory::open(teach, dp), repeat_images(repeat, dp)};
+}
+
 }  // namespace
 
 TEST(Pairing, RepeatEqualsTeachPairsOnTheDiagonal) {
@@ -135,11 +149,7 @@ TEST(Shift, LateralOffsetGivesShiftInJPixelsWithSign) {
 // A repeat 40 camera px (32 J px) to the side, beyond the aROI search of +-beta = 12: the neighbourhoods follow
 // the heading and it pairs on the diagonal; Eq. 3.6 as written (follow_heading off) cannot see the matches.
 TEST(Pairing, FollowsAHeadingBeyondTheNeighbourhood) {
-  const DifferenceParams dp = test_difference();
-  SyntheticSequence teach(scene(), 81, 0, 3, 0, 1.0, 8, "yaw-teach");
-  SyntheticSequence repeat(scene(), 81, 0, 3, 40, 1.0, 9, "yaw-repeat");
-  auto mem = TeachMemory::open(teach, dp);
-  const auto rep = repeat_images(repeat, dp);
+  const auto [mem, rep] = synthetic_pair(81, 81, 3, 40, 8, "yaw");
   double mean_s[2] = {0, 0};
   for (bool follow : {true, false}) {
     LocalizerParams lp;
@@ -215,11 +225,7 @@ TEST(Pairing, TwiceTheSpeedGivesSlopeTwo) {
 // Odometry is evidence of the rate (observe_rate): a repeat at twice the teach's speed, told so by its wheels,
 // has the rate from its first images; evidence that contradicts a rate the images have established is gated.
 TEST(Pairing, OdometryRateIsEvidenceOfTheTrendsRate) {
-  const DifferenceParams dp = test_difference();
-  SyntheticSequence teach(scene(), 321, 0, 3, 0, 1.0, 6, "odo-teach");
-  SyntheticSequence repeat(scene(), 121, 0, 6, 0, 1.0, 7, "odo-repeat");
-  auto mem = TeachMemory::open(teach, dp);
-  const auto rep = repeat_images(repeat, dp);
+  const auto [mem, rep] = synthetic_pair(321, 121, 6, 0, 6, "odo");
   const LocalizerParams lp;
   double early_error[2] = {0, 0};  // mean |m - 2| over the first 4 images, without / with odometry
   for (int with : {0, 1}) {
@@ -230,10 +236,16 @@ TEST(Pairing, OdometryRateIsEvidenceOfTheTrendsRate) {
       const bool contradicting = j == 40;
       if (with) tracker.observe_rate(contradicting ? 1.0 : 2.0);
       const PairingResult r = tracker.push(rep[j]);
-      if (j >= 1 && with) EXPECT_EQ(r.rate_observed, !contradicting) << j;
-      if (contradicting) EXPECT_NEAR(r.m, 2.0, 0.25);
+      if (j >= 1 && with) {
+        EXPECT_EQ(r.rate_observed, !contradicting) << j;
+      }
+      if (contradicting) {
+        EXPECT_NEAR(r.m, 2.0, 0.25);
+      }
       if (j < 4) early_error[with] += std::abs(r.m - 2.0) / 4;
-      if (j >= 10) EXPECT_LE(std::abs(r.teach_index - 2 * static_cast<std::int64_t>(j)), 3) << "odometry " << with << ", J " << j;
+      if (j >= 10) {
+        EXPECT_LE(std::abs(r.teach_index - 2 * static_cast<std::int64_t>(j)), 3) << "odometry " << with << ", J " << j;
+      }
     }
   }
   std::printf("rate error over the first 4 images: %.3f without odometry, %.3f with\n", early_error[0], early_error[1]);

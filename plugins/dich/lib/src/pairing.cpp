@@ -784,22 +784,10 @@ PairingResult PairingTracker::push(const DifferenceImage& repeat, const std::vec
     k_state_ = k;
     m_ = v_;
     b_ = x_ - v_ * k;
-    // Odometry's rate: a measurement of v alone (H = [0 1]), gated like a fit.
+    // Odometry's rate: a measurement of the rate alone, gated like a fit.
     if (std::isfinite(observed_rate_)) {
       const double sd = p_.odometry_rate_sd * std::max(observed_rate_, p_.slope_min);
-      const double s = pvv_ + sd * sd, y = observed_rate_ - v_;
-      if (y * y / s <= p_.gate) {
-        const double kx = pxv_ / s, kv = pvv_ / s;
-        x_ += kx * y;
-        v_ = std::clamp(v_ + kv * y, p_.slope_min, p_.slope_max);
-        const double nxx = pxx_ - kx * pxv_, nxv = pxv_ - kx * pvv_, nvv = pvv_ - kv * pvv_;
-        pxx_ = nxx;
-        pxv_ = nxv;
-        pvv_ = nvv;
-        m_ = v_;
-        b_ = x_ - v_ * k;
-        res.rate_observed = true;
-      }
+      res.rate_observed = kalman_update(0, 1, observed_rate_, sd * sd);
     }
   }
   observed_rate_ = std::numeric_limits<double>::quiet_NaN();
@@ -962,16 +950,18 @@ void PairingTracker::follow_heading(const cv::Mat& repeat, PairingResult& res) {
   if (similarity(*cache_.get(ti), moved, sim_.border, sim_.kernel) > s_of(e, res.teach_index)) neighbourhood_dx_ = candidate;
 }
 
-// Kalman update with a measured position z (variance r) at the newest column; false (state unchanged) when z
-// lies outside the gate.
-bool PairingTracker::update_position(double z, double r) {
-  const double sxx = pxx_ + r;
-  const double y = z - x_;
-  if (y * y / sxx > p_.gate) return false;
-  const double kx = pxx_ / sxx, kv = pxv_ / sxx;
+// One Kalman update with a measurement z (variance r) of a * position + b * rate: a position (1, 0) from the
+// fits, a rate (0, 1) from odometry. False (state unchanged) when z lies outside the gate. P' = (I - K H) P, written
+// so that a = 1, b = 0 computes exactly the position update's own terms.
+bool PairingTracker::kalman_update(double a, double b, double z, double r) {
+  const double s = a * a * pxx_ + 2 * a * b * pxv_ + b * b * pvv_ + r;
+  const double y = z - (a * x_ + b * v_);
+  if (y * y / s > p_.gate) return false;
+  const double kx = (a * pxx_ + b * pxv_) / s, kv = (a * pxv_ + b * pvv_) / s;
   x_ += kx * y;
   v_ += kv * y;
-  const double nxx = (1 - kx) * pxx_, nxv = (1 - kx) * pxv_, nvv = pvv_ - kv * pxv_;
+  const double nxx = (1 - kx * a) * pxx_ - kx * b * pxv_, nxv = (1 - kx * a) * pxv_ - kx * b * pvv_,
+               nvv = (1 - kv * b) * pvv_ - kv * a * pxv_;
   pxx_ = nxx;
   pxv_ = nxv;
   pvv_ = nvv;
@@ -992,7 +982,7 @@ void PairingTracker::warm_up_step(PairingResult& res) {
   for (const Point& q : pts)
     if (q.w >= p_.warm_up_min_z && (!best || q.w > best->w)) best = &q;
   // One column: a teach image of spread on top of the peak's own quantisation.
-  if (best) res.fit_ok = update_position(refine_peak(history_.back(), best->i), 1.0);
+  if (best) res.fit_ok = kalman_update(1, 0, refine_peak(history_.back(), best->i), 1.0);
 }
 
 // One Kalman update with the fit as a measurement of (position at the newest column, rate).
@@ -1021,7 +1011,7 @@ void PairingTracker::kalman_step(const Fit& f, const std::vector<Point>& pts, in
   const double n = std::max(2, f.inlier_columns);
   const double r = std::max(f.sigma2, 0.25) * static_cast<double>(columns) / n;
   const double var_m = std::max(f.sigma2, 0.25) / std::max(f.skk, 1.0);
-  if (update_position(zx, r)) {
+  if (kalman_update(1, 0, zx, r)) {
     rejected_.clear();
     res.status = PairingStatus::tracking;
     return;

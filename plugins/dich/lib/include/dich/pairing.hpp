@@ -164,7 +164,7 @@ class PairingTracker {
   float s_of(const Entry& e, std::int64_t i) const;
   /// Sub-image position of a column's peak at teach index i (parabola through i-1, i, i+1 where computed).
   double refine_peak(const Entry& e, double i) const;
-  bool update_position(double z, double r);
+  bool kalman_update(double a, double b, double z, double r);
   double initial_rate_variance() const;
   void warm_up_step(PairingResult& res);
   std::vector<Point> points(std::int64_t lo, std::int64_t hi, size_t first_entry, const std::vector<std::int64_t>* band_lo,
