@@ -22,7 +22,7 @@ resources:
 include:
   - file: ../dich/perception.yaml
     as: dich
-    with: {tau: 1, beta: 30, max_arois: 0, aroi_cutoff: 0, normalise_rows: true, slope_min: 0.75, slope_max: 1.33, min_columns: 5, rate_noise: 0.05,
+    with: {tau: 1, beta: 30, max_arois: 0, aroi_cutoff: 0, normalise_rows: true, slope_min: 0.75, slope_max: 1.33, min_columns: 5, rate_noise: 0.005, switch_after: 5,
            global_exhaustive_below: 200, global_min_confidence: 0.5, initial: "${initial}"}
 
 stages:

@@ -27,6 +27,7 @@ variables:
   global_exhaustive_below: 0
   min_columns: 3            # repeat images before the first trend fit (2016 code: 5)
   rate_noise: 0.2           # how much the speed along the route may change per image (teach images per repeat image)
+  switch_after: 3           # rejected fits in a row, agreeing with each other, before the trend is replaced by them
   global_min_confidence: 0.5
   teach_cache: 0            # teach images kept prepared (~1 MB each); 0 = w_t + 32
   shift_w_r: "${w_r}"       # Eq. 3.16 pairs summed by the shift; Table 5.1: the same w_r as the pairing
@@ -46,7 +47,8 @@ stages:
     params: {memory: "${memory}", beta: "${beta}", w_r: "${w_r}", w_t: "${w_t}", lambda: "${lambda}", initial: "${initial}",
              normalise_rows: "${normalise_rows}", slope_min: "${slope_min}", slope_max: "${slope_max}",
              global_exhaustive_below: "${global_exhaustive_below}", global_min_confidence: "${global_min_confidence}",
-             teach_cache: "${teach_cache}", preset: "${preset}", min_columns: "${min_columns}", rate_noise: "${rate_noise}"}
+             teach_cache: "${teach_cache}", preset: "${preset}", min_columns: "${min_columns}", rate_noise: "${rate_noise}",
+             switch_after: "${switch_after}"}
   shift:
     type: dich.shift
     params: {memory: "${memory}", w_c: "${w_c}", w_r: "${shift_w_r}", preset: "${preset}"}

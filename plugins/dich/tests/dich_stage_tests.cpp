@@ -403,7 +403,10 @@ TEST(CorridorGraph, BeatsTheBestSingleImageMethod) {
   std::cout << "corridor through the engine: start of route " << start << ", global search " << global << "\n";
   EXPECT_GT(start, 0.901);   // measured 1.0 (110 of 110 difference images)
   EXPECT_GE(global, 0.95);   // measured 1.0 since the appearance joined the search (0.882 before)
-  // Issue 11's count: all 111 query frames, query 0 (no difference image yet) wrong; measured 108/111 = 0.973.
+  // Issue 11's count: all 111 query frames, query 0 (no difference image yet) wrong. Measured 110/111 = 0.991 in
+  // both modes; with start of route it is 0.991 at every neighbouring beta, w_r and w_t of the preset
+  // (scripts/corridor-robustness.sh), so it is held here at the issue's 0.99; global search at its 0.95.
+  EXPECT_GE(fraction("start_of_route", "query_fraction"), 0.99);
   const double global_queries = fraction("global_search", "query_fraction");
   EXPECT_GE(global_queries, 0.95);
   fs::remove_all(out);

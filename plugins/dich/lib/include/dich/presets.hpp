@@ -67,11 +67,16 @@ inline LocalizerParams corridor_localizer_params() {
   // 110 teach images: search the whole record with the full similarity instead of coarse descriptors.
   p.pairing.global.exhaustive_below = 200;
   p.pairing.global.min_confidence = 0.5;
-  // Weak evidence per image (about 15 of 20 columns support the true line) from a slow camera (one J a second):
-  // the first fit waits for 5 images, as in the 2016 code, and the trend's rate is held steadier (rate noise 0.05
-  // instead of 0.15 per image). Measured here, start of route: 108/111 with both, 106/111 with either default.
+  // Weak evidence per image (about 15 of 20 columns support the true line) from a slow camera (one J a second),
+  // and two runs at the same speed: the first fit waits for 5 images, as in the 2016 code; the rate is held
+  // nearly constant (rate noise 0.005 per image instead of 0.2) and a trend is replaced only after 5 rejected
+  // fits in a row that agree (instead of 3). Chosen by the worst case over the neighbouring constants (beta
+  // 28-32, w_r 18-22, w_t 45/55; scripts/corridor-robustness.sh), not at one point: with rate noise 0.05 and 3
+  // fits a one-step change of beta or w_r could cost 20 images (start of route per J 0.83-1.00, per query
+  // 0.86-0.99), now 0.98-1.00 and 0.991 everywhere.
   p.pairing.min_columns = 5;
-  p.pairing.rate_noise = 0.05;
+  p.pairing.rate_noise = 0.005;
+  p.pairing.switch_after = 5;
   return p;
 }
 
