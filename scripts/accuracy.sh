@@ -49,7 +49,7 @@ while [ $# -gt 0 ]; do
     --data) data="$2"; shift ;;
     --only) only="$2"; shift ;;
     --out) out="$2"; shift ;;
-    -h|--help) awk 'NR > 1 && /^#/ { sub(/^# ?/, ""); print; next } NR > 1 { exit }' "$0"; exit 0 ;;
+    -h|--help) usage_of "$0"; exit 0 ;;
     -*) echo "accuracy: unknown option $1" >&2; exit 2 ;;
     *) build_arg="$1" ;;
   esac

@@ -20,7 +20,7 @@ while [ $# -gt 0 ]; do
     --data) data="$2"; shift ;;
     --out) out="$2"; shift ;;
     --set) sets+=(--set "$2"); shift ;;
-    -h|--help) awk 'NR > 1 && /^#/ { sub(/^# ?/, ""); print; next } NR > 1 { exit }' "$0"; exit 0 ;;
+    -h|--help) usage_of "$0"; exit 0 ;;
     -*) echo "corridor-robustness: unknown option $1" >&2; exit 2 ;;
     *) build_arg="$1" ;;
   esac
