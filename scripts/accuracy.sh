@@ -13,6 +13,8 @@
 #                          behaviour) and show it as a column; skipped with a message when the stages lack it
 #     --data DIR           shared data (default ../shared/data); absent sets are skipped with a message
 #     --only REGEX         run only the cases whose "dataset/variant" matches
+#     --combos             also the combined variants (e.g. 0.5x+shift-10: several changes at once, as a real
+#                          repeat has them), on the dashcam and the simulator; they count in the targets table
 #     --out DIR            work directory (default out/accuracy)
 #
 # Quick use (for whoever changes the localization): build dichflow + plugins, then
@@ -37,6 +39,7 @@ sets=()
 presets=()
 data="$here/../shared/data"
 only=""
+combos=false
 out="$here/out/accuracy"
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -48,6 +51,7 @@ while [ $# -gt 0 ]; do
     --preset) presets+=("$2"); shift ;;
     --data) data="$2"; shift ;;
     --only) only="$2"; shift ;;
+    --combos) combos=true ;;
     --out) out="$2"; shift ;;
     -h|--help) usage_of "$0"; exit 0 ;;
     -*) echo "accuracy: unknown option $1" >&2; exit 2 ;;
@@ -103,9 +107,27 @@ localize() {
 # The variants of a derived data set, as extremis.derive parameters. L = teach frames of the source at base
 # step 2 (route length), W = output image width (camera px). Lengths scale with the route, not with results.
 variants=(constant 0.5x 1.5x 2x ramp ramp-down stop-and-go weaving shift occlusion-0.6 contrast-0.8 brightness-0.7 part-way shift-10 shift-15 weaving-8)
-variant_args() {  # name L W -> "--set k=v ..." ; also sets $amplitude
-  local L="$2" W="$3"
+# Combined variants (--combos): the parts' parameters together ('+' joins variant names of the list above or the
+# two below). None of them is in the targets of issue 11; they show what several changes at once do.
+combo_variants=(0.5x+shift-10 2x+weaving-8 stop-and-go+occlusion-0.6 ramp+contrast-0.8 1.5x+part-way+brightness-0.7
+                0.5x+shift-minus-10+occlusion-0.4 2x+shift-15 ramp-down+shift-10+part-way weaving+occlusion-0.6+contrast-0.8
+                occlusion-0.6+contrast-0.8)
+$combos && variants+=("${combo_variants[@]}")
+variant_args() {  # name L W -> "--set k=v ..." ; also sets $amplitude (a combination: its parts' together)
+  local L="$2" W="$3" part args=""
   amplitude=0
+  if [[ "$1" == *+* ]]; then
+    local parts a=0
+    IFS=+ read -ra parts <<< "$1"
+    for part in "${parts[@]}"; do
+      args="$args $(variant_args "$part" "$L" "$W")"
+      variant_args "$part" "$L" "$W" > /dev/null  # again in this shell, for $amplitude
+      if [ "$amplitude" -gt "$a" ]; then a=$amplitude; fi
+    done
+    amplitude=$a
+    echo "${args# }"
+    return
+  fi
   case "$1" in
     constant) echo "--set speed=1" ;;
     0.5x) echo "--set speed=0.5" ;;
@@ -123,6 +145,9 @@ variant_args() {  # name L W -> "--set k=v ..." ; also sets $amplitude
     shift-10) echo "--set shift=$(( (W * 10 + 50) / 100 ))" ;;
     shift-15) echo "--set shift=$(( (W * 15 + 50) / 100 ))" ;;
     weaving-8) amplitude=$(( (W * 8 + 50) / 100 )); echo "--set weave_amplitude=$amplitude --set weave_period=200" ;;
+    shift-minus-10) echo "--set shift=-$(( (W * 10 + 50) / 100 ))" ;;  # content to the left
+    occlusion-0.4) echo "--set w=0.4" ;;
+    *) echo "accuracy: unknown variant $1" >&2; exit 2 ;;
   esac
 }
 

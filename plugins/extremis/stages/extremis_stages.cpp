@@ -4,6 +4,8 @@
 #include <fstream>
 #include <memory>
 #include <optional>
+#include <sstream>
+#include <string>
 
 #include <opencv2/videoio.hpp>
 
@@ -16,6 +18,13 @@
 #include "dichflow/extremis/extremis.hpp"
 
 namespace {
+
+// A parameter value as the user wrote it: 37, 12.5 (not 37.000000).
+std::string format_number(double v) {
+  std::ostringstream o;
+  o << v;
+  return o.str();
+}
 
 using dichflow::Config;
 using dichflow::ProcessContext;
@@ -183,7 +192,8 @@ class Derive : public dichflow::Stage {
     drift.period_frames = c.get<double>("weave_period");
     if (teach_) drift = ex::Drift{};
     const ex::SpeedProfile speed = ex::SpeedProfile::parse(c.get<std::string>("speed"));  // checked for both roles
-    plan_ = std::make_unique<ex::RepeatPlan>(teach_ ? ex::SpeedProfile{} : speed, drift, base_step_, teach_ ? 0.0 : c.get<double>("start"));
+    start_ = teach_ ? 0.0 : c.get<double>("start");
+    plan_ = std::make_unique<ex::RepeatPlan>(teach_ ? ex::SpeedProfile{} : speed, drift, base_step_, start_);
     noise_ = teach_ ? 0.0 : c.get<double>("noise");
     seed_ = static_cast<std::uint64_t>(c.get<std::int64_t>("seed"));
     truth_path_ = c.get<std::string>("ground_truth");
@@ -203,7 +213,16 @@ class Derive : public dichflow::Stage {
   bool produce(ProcessContext& ctx) override {
     if (emitted_ >= max_frames_) return false;
     const ex::RepeatFrame f = plan_->next();
-    if (!source_->read(f.source_frame, frame_)) return false;
+    if (!source_->read(f.source_frame, frame_)) {
+      // Past the end before the first frame: a start beyond the route (or an empty source) would otherwise end
+      // the run with no record and no error, and the next tool would be the one to complain.
+      if (emitted_ == 0)
+        throw std::runtime_error("extremis.derive: " + std::string(teach_ ? "the teach" : "the repeat") + "'s first frame, source frame " +
+                                 std::to_string(f.source_frame) + (teach_ ? "" : " (start " + format_number(start_) + " teach frames x base_step " + std::to_string(base_step_) + ")") +
+                                 ", lies past the end of " + source_path_ + ": nothing to derive" +
+                                 (teach_ || start_ == 0 ? "" : "; a start part-way must lie inside the route (below its frames / base_step)"));
+      return false;
+    }
     if (!geometry_) {
       geometry_ = ex::ViewGeometry::make(frame_.cols, frame_.rows, crop_, downscale_);
       dichflow::log_info("extremis.derive: " + std::string(teach_ ? "teach" : "repeat") + " " + std::to_string(geometry_->out_width()) + "x" +
@@ -232,7 +251,7 @@ class Derive : public dichflow::Stage {
   std::string source_path_, truth_path_;
   bool teach_ = false;
   int base_step_ = 2, downscale_ = 1;
-  double crop_ = 0.75, noise_ = 0, fps_ = 30;
+  double crop_ = 0.75, noise_ = 0, fps_ = 30, start_ = 0;
   std::uint64_t seed_ = 1;
   std::int64_t max_frames_ = 0, emitted_ = 0;
   std::unique_ptr<ex::RepeatPlan> plan_;

@@ -188,6 +188,20 @@ TEST_F(DeriveDashcam, StopAndGoStandsWithSensorNoiseAndDegradationsApply) {
   EXPECT_NEAR(cv::mean(rep(band))[1], 127.5, 4.0);
 }
 
+// A start past the end of the route is an error that says so, not a run that ends with no repeat record.
+TEST_F(DeriveDashcam, AStartPastTheRouteIsAnErrorNamingIt) {
+  TempDir tmp("derive_past");
+  const fs::path out = tmp.path() / "pair";
+  auto r = derive(out, {{"start", "1200"}});  // the video has 221 frames: 111 teach frames at base_step 2
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.error.find("source frame 2400"), std::string::npos) << r.error;
+  EXPECT_NE(r.error.find("start 1200 teach frames"), std::string::npos) << r.error;
+  EXPECT_NE(r.error.find("lies past the end of"), std::string::npos) << r.error;
+  EXPECT_NE(r.error.find("inside the route"), std::string::npos) << r.error;
+  // A start inside the route still derives.
+  ASSERT_TRUE(derive(out, {{"start", "100"}, {"overwrite", "true"}}).ok());
+}
+
 // The generator's sign convention and DICH's agree: a repeat whose content lies 18 camera px to the right of
 // the teach's is estimated positive, near 18 px (report in camera px).
 TEST_F(DeriveDashcam, DichSeesTheShiftWithTheTruthsSign) {
