@@ -139,6 +139,8 @@ void declare_pairing(dichflow::ParamDeclarations& d) {
                   "standing: the pairing is held (0 = off, thesis)").range(0, 0.99);
   d.param<std::int64_t>("relocalize_after", p.relocalize_after, "images in a row without a supported trend before the whole record is searched again "
                         "(0 = never, thesis)").range(0, 100000);
+  d.param<double>("weak_evidence", p.weak_evidence, "a J showing under this fraction of its paired teach J's changed pixels is reported "
+                  "uncertain at best, its confidence scaled down (a hazy, dim or covered view); the estimate is made as before; 0 = off").range(0, 0.99);
   d.param<bool>("follow_heading", p.follow_heading, "centre the aROI neighbourhoods on the repeat's recent shift once it exceeds beta/2 and the aROIs score higher there, "
                 "so a yawed robot still pairs (off = Eq. 3.6 as written, thesis)");
   d.param<std::int64_t>("heading_w_c", p.heading_w_c, "follow_heading: Eq. 3.15 column width of the heading measurement (dich.shift reuses "
@@ -193,6 +195,7 @@ void read_pairing(const dichflow::Config& c, dich::SimilarityParams& s, dich::Pa
   p.odometry_rate_sd = c.get<double>("odometry_rate_sd");
   p.standstill_fraction = c.get<double>("standstill_fraction");
   p.relocalize_after = c.get<int>("relocalize_after");
+  p.weak_evidence = c.get<double>("weak_evidence");
   p.warm_up_min_z = c.get<double>("warm_up_min_z");
   p.follow_heading = c.get<bool>("follow_heading");
   p.heading_w_c = c.get<int>("heading_w_c");

@@ -187,6 +187,10 @@ void PairingStage::report_status(const dich::PairingResult& r) {
       dichflow::log_info("dich.pairing: tracking again at " + at + ": " + where);
     else if (r.status == PairingStatus::tracking && last_status_ == PairingStatus::uncertain)
       dichflow::log_info("dich.pairing: the evidence agrees with the trend again at " + at + ": " + where);
+    else if (r.status == PairingStatus::uncertain && r.weak_evidence)
+      dichflow::log_warn("dich.pairing: uncertain at " + at + " (its difference image shows " + fixed(100 * r.evidence, 0) +
+                         " % of the changes of the paired teach image, under weak_evidence " + fixed(100 * pairing_.weak_evidence, 0) +
+                         " %: a hazy, dim or covered view?; confidence " + fixed(r.confidence, 2) + "); pairing " + where);
     else if (r.status == PairingStatus::uncertain)
       dichflow::log_warn("dich.pairing: uncertain at " + at + " (the immediate fit disagrees with the trend; confidence " +
                          fixed(r.confidence, 2) + "); keeping " + where + " until the evidence confirms or replaces it");

@@ -397,6 +397,42 @@ TEST(Pairing, ALongRecordIsOnlyReadWhereTheWindowIs) {
   std::filesystem::remove_all(dir);
 }
 
+// A repeat whose difference images show next to nothing of the teach's changes (a hazy or covered view) is never
+// reported as tracking, and its confidence drops with the evidence; the estimate itself is made as before.
+TEST(Pairing, NextToNoEvidenceIsReportedUncertain) {
+  const auto [mem, rep] = synthetic_pair(161, 161, 3, 0, 21, "faint");
+  std::vector<DifferenceImage> faint = rep;
+  for (auto& J : faint) {
+    J.image = J.image.clone();
+    for (int y = 0; y < J.image.rows; ++y)
+      if (y % 20 != 0) J.image.row(y).setTo(0);  // 1 row in 20 kept: 5 % of the changes
+  }
+  LocalizerParams lp;
+  PairingTracker full(mem, lp.aroi, lp.similarity, lp.pairing), weak(mem, lp.aroi, lp.similarity, lp.pairing);
+  lp.pairing.weak_evidence = 0.0;
+  PairingTracker off(mem, lp.aroi, lp.similarity, lp.pairing);
+  int checked = 0;
+  for (size_t k = 0; k < rep.size(); ++k) {
+    const auto a = full.push(rep[k]);
+    const auto b = weak.push(faint[k]);
+    const auto c = off.push(faint[k]);
+    if (k < 5 || !a.localized || !b.localized) continue;
+    ++checked;
+    EXPECT_FALSE(a.weak_evidence) << k;
+    EXPECT_GT(a.evidence, 0.6) << k;
+    EXPECT_LT(a.evidence, 1.6) << k;
+    EXPECT_TRUE(b.weak_evidence) << k;
+    EXPECT_LT(b.evidence, 0.1) << k;
+    EXPECT_NE(b.status, PairingStatus::tracking) << k;
+    EXPECT_LE(b.confidence, c.confidence * b.evidence / 0.15 + 1e-12) << k;
+    EXPECT_FALSE(c.weak_evidence) << k;
+    // Reporting only: the estimate is the one made without the flag.
+    EXPECT_EQ(b.teach_index, c.teach_index) << k;
+    EXPECT_DOUBLE_EQ(b.m, c.m) << k;
+  }
+  EXPECT_GT(checked, 50);
+}
+
 TEST(Pairing, BlankImagesGiveNoAroisAndLostWithoutCrashing) {
   const DifferenceParams dp = test_difference();
   SyntheticSequence teach(scene(), 101, 0, 3, 0, 1.0, 10, "blank-teach");

@@ -918,8 +918,22 @@ PairingResult PairingTracker::push(const DifferenceImage& repeat, const std::vec
   res.window_first = lo;
   res.similarity.resize(static_cast<size_t>(hi - lo));
   for (std::int64_t i = lo; i < hi; ++i) res.similarity[i - lo] = s_of(history_.back(), i);
+  report_evidence(repeat.image, res);
   last_ = res;
   return res;
+}
+
+// How much of the paired teach J's change this J shows. Next to nothing (a view the contrast match could not
+// restore, most of it covered) is weak evidence whatever the fit says: said in the status and the confidence,
+// after every decision of this step, which are made as before.
+void PairingTracker::report_evidence(const cv::Mat& repeat, PairingResult& res) const {
+  const auto teach_changed = res.teach.nonzero;
+  if (teach_changed == 0) return;  // a teach J without change: nothing to compare with
+  res.evidence = static_cast<double>(cv::countNonZero(repeat)) / static_cast<double>(teach_changed);
+  if (p_.weak_evidence <= 0.0 || res.evidence >= p_.weak_evidence) return;
+  res.weak_evidence = true;
+  res.confidence *= res.evidence / p_.weak_evidence;
+  if (res.status == PairingStatus::tracking) res.status = PairingStatus::uncertain;
 }
 
 // The heading from the newest pairs: the peak of their summed Eq. 3.15 likelihoods. Where it lies outside the inner

@@ -116,6 +116,7 @@ void PairingParams::validate() const {
   if (!(standstill_fraction >= 0.0 && standstill_fraction < 1.0))
     fail("PairingParams.standstill_fraction", "in [0, 1)", standstill_fraction);
   if (relocalize_after < 0) fail("PairingParams.relocalize_after", ">= 0 (0 = never)", relocalize_after);
+  if (!(weak_evidence >= 0.0 && weak_evidence < 1.0)) fail("PairingParams.weak_evidence", "in [0, 1) (0 = off)", weak_evidence);
   if (!(warm_up_min_z >= 0.0 && std::isfinite(warm_up_min_z))) fail("PairingParams.warm_up_min_z", ">= 0 (0 = off)", warm_up_min_z);
   global.validate();
 }

@@ -81,6 +81,11 @@ struct PairingResult {
   bool global_search_ran = false;      ///< a global search ran this step
   bool rate_observed = false;          ///< observe_rate()'s evidence updated the trend's rate this step
   int neighbourhood_dx = 0;            ///< follow_heading: teach columns this J's aROI neighbourhoods were moved by
+  /// Changed pixels of this J over those of its paired teach J (when localized and moving; else 0): how much of
+  /// the teach's evidence the repeat's view still shows. Below PairingParams::weak_evidence the status is at best
+  /// uncertain and the confidence scaled down (weak_evidence is then true).
+  double evidence = 0.0;
+  bool weak_evidence = false;
   /// follow_heading: Eq. 3.15 likelihood of (paired teach J, this J) with w_c = shift_likelihood_w_c, when localized
   /// and moving (else empty) — the dich.shift stage's own first step, handed on so it is computed once.
   std::vector<float> shift_likelihood;
@@ -186,6 +191,8 @@ class PairingTracker {
   /// follow_heading: measure this J's shift against its paired teach J into res and set the neighbourhood offset
   /// of the next J from the recent ones.
   void follow_heading(const cv::Mat& repeat, PairingResult& res);
+  /// Sets res.evidence (and weak_evidence, the status and confidence it lowers) from this J and its paired one.
+  void report_evidence(const cv::Mat& repeat, PairingResult& res) const;
   void coarse_map(size_t first, std::vector<float>& C) const;
   void appearance_map(size_t first, std::vector<float>& A) const;
   static void zscore_columns(std::vector<float>& M, std::int64_t n, size_t E);

@@ -274,6 +274,14 @@ struct PairingParams {
   /// After this many images in a row without a supported trend (uncertain or lost), search the whole record
   /// again, in both start modes. 0 = never (thesis).
   int relocalize_after = 6;
+  /// A repeat J that shows under this fraction of its paired teach J's changed pixels carries little of the evidence
+  /// the pairing needs (a hazy or dim view the contrast match cannot restore, most of the view covered): its status
+  /// is at best uncertain and its confidence is scaled by the fraction over this, so that a pairing made from next
+  /// to nothing does not say "tracking". Reporting only: the estimate itself is made as before. Measured (derived
+  /// repeats, the fraction's 10th-90th percentile): the teach's own view 0.85-1.17, half speed 0.56-0.64, occlusion
+  /// 0.6 0.34-0.75, contrast 0.8 (matched) 0.87-1.67; occlusion 0.6 with contrast 0.8, which the pairing gets wrong
+  /// 60-75 % of the time, 0.008-0.072. 0.15 lies between. 0 = off (thesis).
+  double weak_evidence = 0.15;
   /// kalman, start of route: before min_columns, the newest column's strongest peak near the prediction (column
   /// z-score at least this) updates the position, so the rate is learnt from the first images. 0 = off.
   double warm_up_min_z = 1.5;

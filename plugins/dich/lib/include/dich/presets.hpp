@@ -16,6 +16,7 @@ inline void apply_thesis_behaviour(LocalizerParams& p) {
   p.pairing.fit_half_life = 0.0;
   p.pairing.standstill_fraction = 0.0;
   p.pairing.relocalize_after = 0;
+  p.pairing.weak_evidence = 0.0;
   p.pairing.warm_up_min_z = 0.0;
   // Slopes from 0 (the thesis), unless the data set's own range was given (the corridor's 0.75-1.33): only the
   // default's 0.25, which exists because standing images are held, goes back to 0.

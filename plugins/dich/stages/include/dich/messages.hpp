@@ -84,6 +84,8 @@ struct dichflow::MessageTraits<dich::msg::Pairing> {
     f("b_fit", r.b_fit);
     f("inlier_columns", r.inlier_columns);
     f("neighbourhood_dx", r.neighbourhood_dx);
+    f("evidence", r.evidence);
+    f("weak_evidence", r.weak_evidence);
   }
 };
 template <>
