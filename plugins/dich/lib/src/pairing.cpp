@@ -911,6 +911,8 @@ PairingResult PairingTracker::push(const DifferenceImage& repeat, const std::vec
   res.predicted = m_ * k + b_;
   res.teach_index = std::clamp<std::int64_t>(std::llround(res.predicted), 0, n - 1);
   res.teach = teach_->info(static_cast<size_t>(res.teach_index));
+  // For a guess too: a yawed robot's search needs its neighbourhoods moved before it can confirm a place (without
+  // this, global search on the derived shift-10 / shift-15 repeats falls from 1.00 to 0.27-0.86 within 5 frames).
   if (p_.follow_heading) follow_heading(repeat.image, res);
   // Similarity column of the current repeat image over the window around the (new) prediction.
   const auto [lo, hi] = window_for(res.predicted);
